@@ -1,0 +1,57 @@
+"""Gains of the paper's controllers, validated at construction.
+
+Defaults are the paper's Section 5 values (k1 = 0.5, k2 = 0.1, k3 = 0.2, k_v = 3.0); the paper
+does not print theta_a and k_delta, we take theta_a = 0.8 rad, k_delta = 1 1/m (a published set
+for this law). Speed bounds: the followers' commanded speed is saturated to [v_min, v_max]
+(METHOD.md: without it the adaptation term alone spans +-3 m/s and a follower reverses).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from auv_envs.core.validation import check_choice, check_positive, check_range
+
+VARIANTS = ("paper", "feedforward")
+
+
+@dataclass(frozen=True)
+class PathFollowingGains:
+    """Gains of the individual path-following law (paper eqs. 6-9)."""
+
+    k1: float = 0.5  #: virtual-target gain (1/s)
+    k2: float = 0.1  #: heading gain (1/s)
+    k3: float = 0.2  #: speed gain (1/s)
+    theta_a: float = 0.8  #: approach angle amplitude (rad), 0 < theta_a <= pi/2
+    k_delta: float = 1.0  #: approach angle slope (1/m)
+    v_min: float = 0.2  #: lowest commanded speed (m/s), > 0
+    v_max: float = 2.0  #: highest commanded speed (m/s)
+    r_max: float = math.radians(10.0)  #: yaw-rate command saturation (rad/s)
+
+    def __post_init__(self) -> None:
+        for name in ("k1", "k2", "k3", "k_delta"):
+            check_positive(f"PathFollowingGains.{name}", getattr(self, name))
+        check_range(
+            "PathFollowingGains.theta_a",
+            self.theta_a,
+            0.0,
+            math.pi / 2,
+            low_inclusive=False,
+            unit="rad",
+        )
+        check_positive("PathFollowingGains.v_min", self.v_min, "m/s")
+        check_range("PathFollowingGains.v_max", self.v_max, self.v_min, unit="m/s")
+        check_positive("PathFollowingGains.r_max", self.r_max, "rad/s")
+
+
+@dataclass(frozen=True)
+class CoordinationGains:
+    """Gains of the leader-follower speed adaptation (paper eqs. 16-18)."""
+
+    k_v: float = 3.0  #: speed-adaptation gain (m/s); the atan term spans +-k_v
+    variant: str = "feedforward"  #: "paper" (printed law) or "feedforward" ((1 - d c_c) term)
+
+    def __post_init__(self) -> None:
+        check_positive("CoordinationGains.k_v", self.k_v, "m/s")
+        check_choice("CoordinationGains.variant", self.variant, VARIANTS)

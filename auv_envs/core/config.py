@@ -1,0 +1,212 @@
+"""Scenario configuration: one frozen, validated dataclass the simulator and every adapter share.
+
+The defaults are the paper's Section 5 scenario: three AUVs, the leader above the pipeline, the
+followers +-7 m to its sides and l0 = 5 m behind it, all 5 m above the pipeline; initial
+positions (30, -30, 5), (20, -30, 0), (40, -30, 0) m (x east, y north, depth); initial speeds
+0.1 m/s. Values the paper leaves out and our choices: the pipeline (``pipelines.paper``), the
+initial headings (0 rad, due east, 45 deg off the pipeline's first leg), the time step (0.1 s),
+theta_a = 0.8 rad and k_delta = 1 1/m (in ``agents``).
+
+Sign conventions: lateral offsets are positive to the LEFT of the leader's path, so the paper's
+right-hand follower (its d_2 = +7 m) is ``-7.0`` here; along-track offsets are positive BEHIND
+the leader.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from auv_envs.core.channel import ChannelConfig
+from auv_envs.core.current import CurrentConfig
+from auv_envs.core.geometry import PathTable
+from auv_envs.core.integrators import INTEGRATORS
+from auv_envs.core.validation import check_choice, check_finite, check_positive, check_range
+from auv_envs.core.vehicles import MODELS
+
+PAPER_INITIAL_POSITIONS_M = ((30.0, -30.0, 5.0), (20.0, -30.0, 0.0), (40.0, -30.0, 0.0))
+
+PipelineSpec = Any  # str | np.ndarray | PathTable; kept loose for YAML round-trips
+
+
+def _tuple(name: str, value: Any, n: int | None = None) -> tuple[float, ...]:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a sequence of numbers, got {value!r}") from None
+    if n is not None and arr.shape[0] != n:
+        raise ValueError(f"{name} must have {n} entries (one per vehicle), got {arr.shape[0]}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return tuple(float(v) for v in arr)
+
+
+@dataclass(frozen=True)
+class StartConfig:
+    """Initial state of every vehicle, and its randomisation at each reset.
+
+    ``positions_m`` is ``None`` (spawn each vehicle in its formation slot at arc length
+    ``arc_length_m`` along the pipeline, heading along its path) or an (n_vehicles, 3) tuple
+    of (x, y, depth) in metres. Randomisation (uniform, half-widths): ``position_noise_m``
+    horizontally (each axis), ``heading_noise_rad``, ``speed_noise_mps``.
+    """
+
+    positions_m: tuple[tuple[float, float, float], ...] | None = PAPER_INITIAL_POSITIONS_M
+    headings_rad: tuple[float, ...] | float = 0.0
+    speed_mps: float = 0.1
+    arc_length_m: float = 20.0
+    position_noise_m: float = 0.0
+    heading_noise_rad: float = 0.0
+    speed_noise_mps: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.positions_m is not None:
+            arr = np.asarray(self.positions_m, dtype=float)
+            if arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)):
+                raise ValueError(
+                    f"StartConfig.positions_m must be None or finite (n_vehicles, 3) "
+                    f"(x, y, depth) in m, got shape {arr.shape}"
+                )
+            object.__setattr__(self, "positions_m", tuple(tuple(map(float, p)) for p in arr))
+        h = self.headings_rad
+        if np.ndim(h) == 0:
+            object.__setattr__(self, "headings_rad", check_finite("StartConfig.headings_rad", h))
+        else:
+            object.__setattr__(self, "headings_rad", _tuple("StartConfig.headings_rad", h))
+        check_range("StartConfig.speed_mps", self.speed_mps, 0.0, 5.0, unit="m/s")
+        check_range("StartConfig.arc_length_m", self.arc_length_m, 0.0, unit="m")
+        check_range("StartConfig.position_noise_m", self.position_noise_m, 0.0, unit="m")
+        check_range("StartConfig.heading_noise_rad", self.heading_noise_rad, 0.0, math.pi)
+        check_range("StartConfig.speed_noise_mps", self.speed_noise_mps, 0.0, 5.0, unit="m/s")
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything that defines a scenario for the batched simulator (see module docstring).
+
+    Attributes:
+        pipeline: built-in name, (N, 2)/(N, 3) waypoints (m) or a PathTable; or a list of these
+            (``pipelines``) to draw one per environment at each reset.
+        lateral_offsets_m: signed offset of each vehicle's path from the pipeline (m, + left);
+            entry 0 is the leader (normally 0).
+        altitudes_m: height of each vehicle's path above the pipeline (m).
+        along_track_offsets_m: l0 of each follower, distance behind the leader (m); entry 0 is 0.
+        vehicle_model: "kinematic" (paper eq. 2) or "dynamic" (3-DOF, REMUS-100-like).
+        dt_s: fixed integration step (s); integrator: "rk4" (default) or "euler".
+        virtual_target_gain: k1 of the virtual-target law s' = k1 s_e + v_t cos psi_e (1/s).
+        leader_speed_mps: the mission's desired speed v_1^d (m/s).
+        current, channel: ocean current and acoustic channel configs (channel None = no channel).
+        table_spacing_m: arc-length spacing of the path tables (m).
+    """
+
+    pipeline: PipelineSpec = "paper"
+    pipelines: tuple[PipelineSpec, ...] | None = None
+    lateral_offsets_m: tuple[float, ...] = (0.0, -7.0, 7.0)
+    altitudes_m: tuple[float, ...] | float = 5.0
+    along_track_offsets_m: tuple[float, ...] = (0.0, 5.0, 5.0)
+    vehicle_model: str = "kinematic"
+    dt_s: float = 0.1
+    integrator: str = "rk4"
+    virtual_target_gain: float = 0.5
+    leader_speed_mps: float = 1.0
+    start: StartConfig = field(default_factory=StartConfig)
+    current: CurrentConfig = field(default_factory=CurrentConfig)
+    channel: ChannelConfig | None = None
+    table_spacing_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        lat = _tuple("lateral_offsets_m", self.lateral_offsets_m)
+        n = len(lat)
+        if n < 1:
+            raise ValueError("lateral_offsets_m must list at least the leader")
+        object.__setattr__(self, "lateral_offsets_m", lat)
+        alt = self.altitudes_m
+        alt = (float(alt),) * n if np.ndim(alt) == 0 else alt
+        object.__setattr__(self, "altitudes_m", _tuple("altitudes_m", alt, n))
+        l0 = _tuple("along_track_offsets_m", self.along_track_offsets_m, n)
+        object.__setattr__(self, "along_track_offsets_m", l0)
+        if l0[0] != 0.0:
+            raise ValueError("along_track_offsets_m[0] (the leader's) must be 0")
+        check_choice("vehicle_model", self.vehicle_model, tuple(MODELS))
+        check_choice("integrator", self.integrator, tuple(INTEGRATORS))
+        check_range("dt_s", self.dt_s, 0.0, 2.0, low_inclusive=False, unit="s")
+        check_positive("virtual_target_gain", self.virtual_target_gain, "1/s")
+        check_range("leader_speed_mps", self.leader_speed_mps, 0.0, 5.0, False, unit="m/s")
+        check_range("table_spacing_m", self.table_spacing_m, 0.0, 5.0, False, unit="m")
+        if isinstance(self.start, Mapping):
+            object.__setattr__(self, "start", StartConfig(**self.start))
+        if isinstance(self.current, Mapping):
+            object.__setattr__(self, "current", CurrentConfig(**self.current))
+        if isinstance(self.channel, Mapping):
+            object.__setattr__(self, "channel", ChannelConfig(**self.channel))
+        if self.start.positions_m is not None and len(self.start.positions_m) != n:
+            raise ValueError(
+                f"start.positions_m has {len(self.start.positions_m)} rows but there are {n} "
+                "vehicles (len(lateral_offsets_m))"
+            )
+        if not isinstance(self.start.headings_rad, float) and len(self.start.headings_rad) != n:
+            raise ValueError(f"start.headings_rad must be a number or have {n} entries")
+        if self.pipelines is not None:
+            if isinstance(self.pipelines, (str, PathTable)) or len(self.pipelines) == 0:
+                raise ValueError("pipelines must be None or a non-empty list of pipeline specs")
+            object.__setattr__(self, "pipelines", tuple(self.pipelines))
+
+    @property
+    def n_vehicles(self) -> int:
+        return len(self.lateral_offsets_m)
+
+    @property
+    def pipeline_specs(self) -> tuple[PipelineSpec, ...]:
+        return self.pipelines if self.pipelines is not None else (self.pipeline,)
+
+    def replace(self, **changes: Any) -> SimConfig:
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-data form (for YAML/JSON next to results); arrays become nested lists."""
+
+        def plain(v: Any) -> Any:
+            if dataclasses.is_dataclass(v) and not isinstance(v, type):
+                return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+            if isinstance(v, PathTable):
+                return {"waypoints": np.stack([v.x, v.y, v.z], 1)[:: max(1, v.n_samples // 200)]}
+            if isinstance(v, np.ndarray):
+                return v.tolist()
+            if isinstance(v, (tuple, list)):
+                return [plain(x) for x in v]
+            return v
+
+        return plain(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SimConfig:
+        """Inverse of :meth:`to_dict`; unknown keys raise an error naming them."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown SimConfig keys {unknown}; accepted: {sorted(known)}")
+        kw = dict(data)
+        if isinstance(kw.get("pipeline"), (list, tuple)):
+            kw["pipeline"] = np.asarray(kw["pipeline"], dtype=float)
+        if isinstance(kw.get("start"), Mapping):
+            start = dict(kw["start"])
+            if start.get("positions_m") is not None:
+                start["positions_m"] = tuple(tuple(p) for p in start["positions_m"])
+            kw["start"] = StartConfig(**start)
+        return cls(**kw)
+
+
+def paper_config(**changes: Any) -> SimConfig:
+    """The paper's Section 5 scenario (the defaults), with optional changes."""
+    return SimConfig(**changes)
+
+
+def sequence_of(name: str, value: Sequence[float] | float, n: int) -> np.ndarray:
+    """Broadcast a scalar or length-n sequence to an (n,) array, naming ``name`` on error."""
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0 else None
+    return np.array(arr if arr is not None else _tuple(name, value, n))

@@ -1,0 +1,93 @@
+"""Counter-based random numbers, one independent stream per environment.
+
+Every draw for environment ``e`` is a hash (SplitMix64 finaliser) of the environment's key (from
+its seed), the number of draws it has made so far, and the element index within the draw. So an
+environment's random numbers do not depend on which other environments share the batch: a batch
+of N environments reproduces N single environments with the same seeds bit for bit, with no
+Python loop over environments. The object duck-types the two ``numpy.random.Generator`` methods
+the core uses (``random`` and ``standard_normal``) for sizes whose first axis is the batch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _mix(z: np.ndarray) -> np.ndarray:
+    z = z ^ (z >> np.uint64(30))
+    z = z * _M1
+    z = z ^ (z >> np.uint64(27))
+    z = z * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+def seed_to_key(seeds: np.ndarray) -> np.ndarray:
+    """Stream keys (uint64) from integer seeds (any non-negative integers)."""
+    s = np.asarray(seeds, dtype=np.uint64)
+    return _mix(_mix(s * _GOLDEN + np.uint64(0x632BE59BD9B4E019)))
+
+
+class BatchedRandom:
+    """Per-environment random streams for ``num_envs`` environments (see module docstring)."""
+
+    def __init__(self, num_envs: int, seeds: np.ndarray | None = None):
+        self.num_envs = int(num_envs)
+        self.keys = np.zeros(self.num_envs, dtype=np.uint64)
+        self.counters = np.zeros(self.num_envs, dtype=np.uint64)
+        self.seed(np.arange(self.num_envs) if seeds is None else seeds)
+
+    def seed(self, seeds: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Re-key the envs in ``mask`` (all when None) from ``seeds`` (one per masked env)."""
+        idx = self._indices(mask)
+        seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
+        if seeds.shape[0] != idx.shape[0]:
+            raise ValueError(f"seed: expected {idx.shape[0]} seeds, got {seeds.shape[0]}")
+        if np.any(seeds < 0):
+            raise ValueError("seed must be a non-negative integer")
+        self.keys[idx] = seed_to_key(seeds)
+        self.counters[idx] = 0
+
+    def _indices(self, mask: np.ndarray | None) -> np.ndarray:
+        if mask is None:
+            return np.arange(self.num_envs)
+        return np.flatnonzero(np.asarray(mask, dtype=bool))
+
+    def _bits(self, tail: tuple[int, ...], idx: np.ndarray) -> np.ndarray:
+        n = int(np.prod(tail, dtype=np.int64))
+        elem = np.arange(n, dtype=np.uint64)[None, :]
+        base = _mix(self.keys[idx] ^ _mix(self.counters[idx] + _GOLDEN))[:, None]
+        self.counters[idx] += np.uint64(1)
+        return _mix(base + elem * _GOLDEN).reshape((idx.shape[0],) + tail)
+
+    def uniform(self, tail: tuple[int, ...] = (), mask: np.ndarray | None = None) -> np.ndarray:
+        """Uniform draws in [0, 1), shape ``(n_masked,) + tail``; one draw per masked env."""
+        idx = self._indices(mask)
+        return (self._bits(tuple(tail), idx) >> np.uint64(11)).astype(np.float64) * 2.0**-53
+
+    def normal(self, tail: tuple[int, ...] = (), mask: np.ndarray | None = None) -> np.ndarray:
+        """Standard normal draws (Box-Muller), shape ``(n_masked,) + tail``."""
+        tail = tuple(tail)
+        u = self.uniform(tail + (2,), mask)
+        r = np.sqrt(-2.0 * np.log1p(-u[..., 0]))
+        return r * np.cos(2.0 * np.pi * u[..., 1])
+
+    def view(self, mask: np.ndarray | None = None) -> _GeneratorView:
+        """A ``Generator``-like view for the envs in ``mask`` (sizes start with their count)."""
+        return _GeneratorView(self, mask)
+
+
+class _GeneratorView:
+    def __init__(self, parent: BatchedRandom, mask: np.ndarray | None):
+        self.parent, self.mask = parent, mask
+
+    def random(self, size: tuple[int, ...] | int) -> np.ndarray:
+        size = (size,) if isinstance(size, int) else tuple(size)
+        return self.parent.uniform(size[1:], self.mask)
+
+    def standard_normal(self, size: tuple[int, ...] | int) -> np.ndarray:
+        size = (size,) if isinstance(size, int) else tuple(size)
+        return self.parent.normal(size[1:], self.mask)

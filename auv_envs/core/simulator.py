@@ -1,0 +1,273 @@
+"""The batched simulator: many independent scenarios, each with a fleet of vehicles.
+
+State is one array ``(num_envs, n_vehicles, STATE_DIM)`` (layout: :mod:`auv_envs.core.state`),
+stepped by one call with no Python loop over environments or vehicles. Each step:
+
+1. the command ``(num_envs, n_vehicles, command_dim)`` (physical units) is checked (shape,
+   finiteness) and saturated to the actuator limits;
+2. the depth reference of every vehicle is read at its virtual target;
+3. vehicle states and virtual targets are integrated together over ``dt_s`` by the configured
+   integrator (RK4 by default) with the command held (zero-order hold); the virtual target moves
+   with ``s' = k1 s_e + v_t cos psi_e`` evaluated at every stage, then is clamped to the end of
+   its path (it may run back along the straight extension before the start, so that a vehicle
+   that starts behind the pipeline joins its extension without breaking the Lyapunov decrease);
+4. the ocean current and the acoustic channel advance (the channel delivers what was sent this
+   step after its propagation delay, within the budget, through the loss model).
+
+The simulator knows no RL library. Observation and reward functions (layer 3) read
+:meth:`Simulator.observables`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from auv_envs.core import state as st
+from auv_envs.core.channel import AcousticChannel
+from auv_envs.core.config import SimConfig
+from auv_envs.core.current import OceanCurrent
+from auv_envs.core.frenet import (
+    frenet_errors,
+    speed_and_sideslip,
+    virtual_target_rate,
+    wrap_angle,
+)
+from auv_envs.core.geometry import PathBank, PathTable, offset_table
+from auv_envs.core.integrators import get_integrator
+from auv_envs.core.pipelines import make_pipeline
+from auv_envs.core.random import BatchedRandom
+from auv_envs.core.vehicles import make_model
+
+
+@dataclass
+class Observables:
+    """Derived quantities of the current state, each ``(num_envs, n_vehicles)`` (SI units)."""
+
+    v_t: np.ndarray  #: signed total speed through the water (m/s)
+    beta: np.ndarray  #: sideslip (rad)
+    course: np.ndarray  #: psi_W = psi_B + beta (rad)
+    s_e: np.ndarray  #: along-track error to the virtual target (m)
+    y_e: np.ndarray  #: cross-track error, + left of the path (m)
+    psi_e: np.ndarray  #: heading (course) error, wrapped (rad)
+    depth_error: np.ndarray  #: z - z_ref, + too deep (m)
+    s_dot: np.ndarray  #: virtual-target speed (m/s)
+    curvature: np.ndarray  #: path curvature at the virtual target (1/m)
+    path_heading: np.ndarray  #: psi_F at the virtual target (rad, unwrapped)
+    sigma: (
+        np.ndarray
+    )  #: pipeline arc length of the virtual target (m): generalised along-path length
+    target_xyz: np.ndarray  #: virtual-target position (num_envs, n_vehicles, 3) (m)
+
+
+def build_paths(config: SimConfig) -> tuple[list[PathTable], list[PathTable]]:
+    """(pipelines, vehicle paths); vehicle path ``p * n_vehicles + v`` belongs to pipeline p.
+
+    Raises ``ValueError`` naming the offending ``lateral_offsets_m`` entry when an offset folds
+    a pipeline (radius of curvature on its side not larger than the offset).
+    """
+    pipes = [make_pipeline(spec, config.table_spacing_m) for spec in config.pipeline_specs]
+    paths = []
+    for p, pipe in enumerate(pipes):
+        for v, (d, h) in enumerate(zip(config.lateral_offsets_m, config.altitudes_m, strict=True)):
+            name = f"lateral_offsets_m[{v}] on pipeline {p}"
+            paths.append(offset_table(pipe, d, h, name=name))
+    return pipes, paths
+
+
+class Simulator:
+    """Batched simulation of ``num_envs`` scenarios of ``config.n_vehicles`` vehicles each."""
+
+    def __init__(self, config: SimConfig, num_envs: int = 1):
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        self.config = config
+        self.num_envs = int(num_envs)
+        self.n_vehicles = config.n_vehicles
+        self.model = make_model(config.vehicle_model)
+        self.pipelines, self.paths = build_paths(config)
+        self.bank = PathBank(self.paths)
+        self.pipeline_bank = PathBank(self.pipelines)
+        self._integrate = get_integrator(config.integrator)
+        E, V = self.num_envs, self.n_vehicles
+        self.lateral_offsets = np.asarray(config.lateral_offsets_m)
+        self.along_track_offsets = np.asarray(config.along_track_offsets_m)
+        self.state = np.zeros((E, V, st.STATE_DIM))
+        self.time_s = np.zeros(E)
+        self.step_count = np.zeros(E, dtype=np.int64)
+        self.pipeline_index = np.zeros(E, dtype=np.intp)
+        self.path_index = np.tile(np.arange(V, dtype=np.intp), (E, 1))
+        self.rng = BatchedRandom(E)
+        self.current = OceanCurrent(config.current, E)
+        self.channel = AcousticChannel(config.channel, E, V) if config.channel else None
+        self.last_command = np.zeros((E, V, self.model.command_dim))
+        self._obs: Observables | None = None
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, seeds: np.ndarray | None = None, mask: np.ndarray | None = None) -> None:
+        """Reset the environments in ``mask`` (all when None); ``seeds`` re-key their streams."""
+        E, V = self.num_envs, self.n_vehicles
+        mask = np.ones(E, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        if mask.shape != (E,):
+            raise ValueError(f"mask must have shape ({E},), got {mask.shape}")
+        n = int(mask.sum())
+        if n == 0:
+            return
+        if seeds is not None:
+            self.rng.seed(seeds, mask)
+        start = self.config.start
+        if len(self.pipelines) > 1:
+            choice = np.floor(self.rng.uniform((), mask) * len(self.pipelines)).astype(np.intp)
+            self.pipeline_index[mask] = choice
+        self.path_index[mask] = self.pipeline_index[mask, None] * V + np.arange(V)
+        pidx = self.path_index[mask]
+        noise = self.rng.uniform((V, 4), mask) * 2.0 - 1.0  # (n, V, 4) in [-1, 1)
+        x = np.zeros((n, V, st.STATE_DIM))
+        if start.positions_m is not None:
+            pos = np.broadcast_to(np.asarray(start.positions_m), (n, V, 3)).copy()
+            heading = np.broadcast_to(np.asarray(start.headings_rad, dtype=float), (n, V)).copy()
+        else:
+            sigma = start.arc_length_m - self.along_track_offsets  # leader-path arc length
+            base = self.pipeline_bank.lookup(self.pipeline_index[mask, None], sigma[None, :])
+            s_own = sigma - self.lateral_offsets * (
+                base.psi - self.pipeline_bank.psi_start[self.pipeline_index[mask], None]
+            )
+            pt = self.bank.lookup(pidx, np.broadcast_to(s_own, (n, V)))
+            pos = np.stack([pt.x, pt.y, pt.z], axis=-1)
+            heading = pt.psi + np.asarray(start.headings_rad, dtype=float)
+        pos[..., :2] += start.position_noise_m * noise[..., :2]
+        heading = heading + start.heading_noise_rad * noise[..., 2]
+        x[..., st.X : st.Z + 1] = pos
+        x[..., st.PSI] = wrap_angle(heading)
+        x[..., st.U] = np.maximum(start.speed_mps + start.speed_noise_mps * noise[..., 3], 0.0)
+        x[..., st.S] = self.bank.closest_arc_length(pidx, pos[..., :2])
+        self.state[mask] = x
+        self.time_s[mask] = 0.0
+        self.step_count[mask] = 0
+        self.last_command[mask] = 0.0
+        self.current.reset(mask, self.rng.view(mask))
+        if self.channel is not None:
+            self.channel.reset(mask)
+        self._obs = None
+
+    # ------------------------------------------------------------------- step
+    def check_command(self, command: np.ndarray) -> np.ndarray:
+        """Validate a physical command array; raise ``ValueError`` on wrong shape or non-finite."""
+        expected = (self.num_envs, self.n_vehicles, self.model.command_dim)
+        command = np.asarray(command, dtype=float)
+        if command.shape != expected:
+            raise ValueError(
+                f"command must have shape {expected} (num_envs, n_vehicles, "
+                f"{self.model.command_names}), got {command.shape}"
+            )
+        if not np.all(np.isfinite(command)):
+            raise ValueError("command contains non-finite values (NaN or inf)")
+        return command
+
+    def _rhs(self, command: np.ndarray, current: np.ndarray, z_ref: np.ndarray):
+        k1 = self.config.virtual_target_gain
+        model, bank, pidx = self.model, self.bank, self.path_index
+
+        def f(y: np.ndarray) -> np.ndarray:
+            d = model.derivatives(y, command, current, z_ref)
+            pt = bank.lookup(pidx, y[..., st.S])
+            v_t, beta = speed_and_sideslip(y[..., st.U], y[..., st.V])
+            s_e, _, psi_e = frenet_errors(y[..., st.X], y[..., st.Y], y[..., st.PSI] + beta, pt)
+            d[..., st.S] = virtual_target_rate(s_e, psi_e, v_t, k1)
+            return d
+
+        return f
+
+    def step(
+        self,
+        command: np.ndarray,
+        transmit: np.ndarray | None = None,
+        message: np.ndarray | None = None,
+    ) -> None:
+        """Advance every environment by ``dt_s``.
+
+        Args:
+            command: (num_envs, n_vehicles, command_dim) in physical units; finite values out of
+                the actuator range are clipped.
+            transmit: (num_envs, n_vehicles) bool, which vehicles broadcast this step (needs a
+                channel); None = nobody.
+            message: (num_envs, n_vehicles) values to broadcast; None = each sender's generalised
+                along-path length (``Observables.sigma``), as in the paper.
+        """
+        command = self.model.saturate(self.check_command(command))
+        obs = self.observables()
+        self.model.prepare(self.state, command)
+        current = self.current.velocity()[:, None, :]
+        f = self._rhs(command, current, obs.target_xyz[..., 2])
+        y = self._integrate(f, self.state, self.config.dt_s)
+        y[..., st.PSI] = wrap_angle(y[..., st.PSI])
+        y[..., st.S] = np.minimum(y[..., st.S], self.bank.lengths[self.path_index])
+        self.state = y
+        self.last_command = command
+        if self.channel is not None and transmit is not None:
+            values = obs.sigma if message is None else np.asarray(message, dtype=float)
+            tx = np.asarray(transmit, dtype=bool)
+            self.channel.step(
+                self.time_s,
+                self.config.dt_s,
+                self.state[..., : st.Z + 1],
+                tx,
+                values,
+                self.rng.view(None),
+            )
+        elif self.channel is not None:
+            no_tx = np.zeros((self.num_envs, self.n_vehicles), dtype=bool)
+            self.channel.step(
+                self.time_s,
+                self.config.dt_s,
+                self.state[..., : st.Z + 1],
+                no_tx,
+                obs.sigma,
+                self.rng.view(None),
+            )
+        self.current.step(self.config.dt_s, self.rng.view(None))
+        self.time_s = self.time_s + self.config.dt_s
+        self.step_count += 1
+        self._obs = None
+
+    # ------------------------------------------------------------ observables
+    def observables(self) -> Observables:
+        """Derived quantities of the current state (computed once per step, then cached)."""
+        if self._obs is None:
+            y = self.state
+            pt = self.bank.lookup(self.path_index, y[..., st.S])
+            v_t, beta = speed_and_sideslip(y[..., st.U], y[..., st.V])
+            course = y[..., st.PSI] + beta
+            s_e, y_e, psi_e = frenet_errors(y[..., st.X], y[..., st.Y], course, pt)
+            s_dot = virtual_target_rate(s_e, psi_e, v_t, self.config.virtual_target_gain)
+            self._obs = Observables(
+                v_t=v_t,
+                beta=beta,
+                course=course,
+                s_e=s_e,
+                y_e=y_e,
+                psi_e=psi_e,
+                depth_error=y[..., st.Z] - pt.z,
+                s_dot=s_dot,
+                curvature=pt.curvature,
+                path_heading=pt.psi,
+                sigma=self.sigma_of(y[..., st.S]),
+                target_xyz=np.stack([pt.x, pt.y, pt.z], axis=-1),
+            )
+        return self._obs
+
+    def sigma_of(self, s: np.ndarray) -> np.ndarray:
+        """Pipeline arc length (m) at own-path arc lengths ``s`` (num_envs, n_vehicles)."""
+        base = self.pipeline_bank.psi_start[self.pipeline_index][:, None]
+        # s_n = sigma - d (psi(sigma) - psi0) with psi(sigma) = the vehicle path's own psi at s_n.
+        psi = self.bank.lookup(self.path_index, s).psi
+        return s + self.lateral_offsets * (psi - base)
+
+    def pipeline_length(self) -> np.ndarray:
+        """(num_envs,) horizontal length of each environment's pipeline (m)."""
+        return self.pipeline_bank.lengths[self.pipeline_index]
+
+    def path_lengths(self) -> np.ndarray:
+        """(num_envs, n_vehicles) length of each vehicle's own path (m)."""
+        return self.bank.lengths[self.path_index]

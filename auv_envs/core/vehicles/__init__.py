@@ -1,0 +1,27 @@
+"""Vehicle models: the paper's kinematic model and a fully actuated 3-DOF dynamic model."""
+
+from auv_envs.core.vehicles.base import VehicleModel
+from auv_envs.core.vehicles.dynamic import DynamicModel
+from auv_envs.core.vehicles.kinematic import KinematicModel
+from auv_envs.core.vehicles.params import DynamicParams, HeaveParams, KinematicParams
+
+MODELS = {"kinematic": KinematicModel, "dynamic": DynamicModel}
+
+
+def make_model(name: str) -> VehicleModel:
+    """A vehicle model with default parameters by name ("kinematic" or "dynamic")."""
+    if name not in MODELS:
+        raise ValueError(f"vehicle_model must be one of {tuple(MODELS)}, got {name!r}")
+    return MODELS[name]()
+
+
+__all__ = [
+    "DynamicModel",
+    "DynamicParams",
+    "HeaveParams",
+    "KinematicModel",
+    "KinematicParams",
+    "MODELS",
+    "VehicleModel",
+    "make_model",
+]

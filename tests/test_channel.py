@@ -1,0 +1,281 @@
+"""Tests for the batched acoustic broadcast channel (auv_envs.core.channel)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from auv_envs.core.channel import (
+    AcousticChannel,
+    ChannelConfig,
+    link_ranges,
+    packet_success_probability,
+    quantize,
+    snr_db,
+)
+
+
+def _line_positions(num_envs: int, spacing_m: float, n_vehicles: int = 2) -> np.ndarray:
+    """Vehicles on the x axis, ``spacing_m`` apart, identical in every env."""
+    pos = np.zeros((num_envs, n_vehicles, 3))
+    pos[:, :, 0] = spacing_m * np.arange(n_vehicles)
+    return pos
+
+
+def _run(
+    chan: AcousticChannel,
+    positions: np.ndarray,
+    dt: float,
+    n_steps: int,
+    rng: np.random.Generator,
+    transmit: np.ndarray | None = None,
+    values_fn=None,
+) -> None:
+    e, v = chan.num_envs, chan.n_vehicles
+    tx = np.ones((e, v), dtype=bool) if transmit is None else transmit
+    for k in range(n_steps):
+        t = np.full(e, k * dt)
+        vals = np.full((e, v), k * dt) if values_fn is None else values_fn(k)
+        chan.step(t, dt, positions, tx, vals, rng)
+
+
+def test_delay_equals_range_over_sound_speed() -> None:
+    cfg = ChannelConfig(quantization="float64", message_bits=64, bandwidth_bps=64.0)
+    chan = AcousticChannel(cfg, num_envs=1, n_vehicles=2)
+    pos = _line_positions(1, 1500.0)
+    rng = np.random.default_rng(0)
+    once = np.array([[True, False]])  # vehicle 0 sends one message at t = 0, then stays quiet
+    never = np.zeros((1, 2), dtype=bool)
+    t_first = None
+    for k in range(20):
+        tx = once if k == 0 else never
+        chan.step(np.array([k * 0.1]), 0.1, pos, tx, np.array([[42.0, 0.0]]), rng)
+        if t_first is None and chan.delivered[0, 0, 1]:
+            t_first = (k + 1) * 0.1  # end of the step that delivered it
+    assert t_first == pytest.approx(1.0, abs=1e-9)
+    assert chan.last_value[0, 0, 1] == 42.0
+    assert chan.last_tx_time_s[0, 0, 1] == 0.0
+    assert chan.last_rx_time_s[0, 0, 1] == pytest.approx(1.0)
+    assert chan.age_s(2.0)[0, 0, 1] == pytest.approx(2.0)
+    assert np.isinf(chan.age_s(2.0)[0, 1, 0])  # never received in the other direction
+    assert not chan.has_received()[0, 1, 0]
+
+
+def test_zero_delay_message_available_same_step() -> None:
+    cfg = ChannelConfig(propagation_delay=False)
+    chan = AcousticChannel(cfg, num_envs=2, n_vehicles=3)
+    pos = _line_positions(2, 1000.0, 3)
+    chan.step(
+        np.zeros(2),
+        0.1,
+        pos,
+        np.ones((2, 3), bool),
+        np.arange(6.0).reshape(2, 3),
+        np.random.default_rng(0),
+    )
+    off = ~np.eye(3, dtype=bool)
+    assert np.all(chan.delivered[:, off]) and not np.any(chan.delivered[:, ~off])
+    np.testing.assert_array_equal(chan.received(2)[1], [3.0, 4.0, np.nan])
+    np.testing.assert_array_equal(chan.last_rx_time_s[:, off], 0.0)
+
+
+def test_budget_one_message_per_second() -> None:
+    cfg = ChannelConfig(bandwidth_bps=32.0, message_bits=32, propagation_delay=False)
+    assert cfg.min_interval_s == 1.0
+    chan = AcousticChannel(cfg, num_envs=3, n_vehicles=2)
+    _run(chan, _line_positions(3, 10.0), 0.1, 1000, np.random.default_rng(0))
+    assert np.all(np.abs(chan.delivered_count[:, 0, 1] - 100) <= 1)
+    assert np.all(np.abs(chan.sent_count - 100) <= 1)
+    assert np.all(chan.dropped_budget_count + chan.sent_count == 1000)
+    assert np.all(chan.bits_sent_total == 32 * chan.sent_count)
+
+
+def test_low_budget_never_exceeds_bucket_plus_refill() -> None:
+    cfg = ChannelConfig(bandwidth_bps=10.0, message_bits=32, propagation_delay=False)
+    assert cfg.capacity_bits == 32.0  # default max(message_bits, bandwidth * 1 s)
+    chan = AcousticChannel(cfg, num_envs=2, n_vehicles=3)
+    pos = _line_positions(2, 10.0, 3)
+    dt, n = 0.1, 500
+    _run(chan, pos, dt, n, np.random.default_rng(0))
+    assert np.all(chan.bits_sent_total <= cfg.capacity_bits + cfg.bandwidth_bps * dt * n + 1e-9)
+    assert np.all(np.abs(chan.sent_count - (1 + 10.0 * dt * n / 32)) <= 1)
+    assert np.all(chan.tokens >= 0.0) and np.all(chan.tokens <= cfg.capacity_bits)
+    assert set(np.unique(chan.bits_sent)) <= {0.0, 32.0}
+
+
+def test_bucket_smaller_than_message_rejected() -> None:
+    with pytest.raises(ValueError, match="bucket_capacity_bits"):
+        ChannelConfig(message_bits=32, bucket_capacity_bits=16.0)
+
+
+def test_bernoulli_loss_fraction() -> None:
+    cfg = ChannelConfig(
+        loss_model="bernoulli", loss_probability=0.2, propagation_delay=False, bandwidth_bps=320.0
+    )
+    chan = AcousticChannel(cfg, num_envs=50, n_vehicles=4)
+    _run(chan, _line_positions(50, 10.0, 4), 0.1, 100, np.random.default_rng(1))
+    n_links_msgs = chan.sent_count.sum() * 3  # each message goes to 3 receivers
+    delivered = chan.delivered_count.sum()
+    assert n_links_msgs == 50 * 4 * 3 * 100
+    assert delivered / n_links_msgs == pytest.approx(0.8, abs=0.02)
+    assert delivered + chan.lost_count.sum() == n_links_msgs
+
+
+def test_snr_success_decreases_with_range() -> None:
+    cfg = ChannelConfig(loss_model="snr")
+    r = np.array([1.0, 100.0, 500.0, 1000.0, 2000.0, 5000.0, 10000.0, 20000.0])
+    p = packet_success_probability(r, cfg)
+    snr = snr_db(r, cfg)
+    assert np.all(np.diff(p) <= 0) and np.all(np.diff(snr) < 0)
+    assert p[1] > 0.999 and p[-1] < 1e-6
+    # SNR(100 m) = 168 - (40 + 0.6) - (50 + 10 log10 5000)
+    assert snr[1] == pytest.approx(168 - 40.6 - 50 - 10 * np.log10(5000.0))
+    # logistic midpoint at the threshold
+    r_mid = r[np.argmin(np.abs(snr - cfg.snr_threshold_db))]
+    assert 0.05 < packet_success_probability(np.array([r_mid]), cfg)[0] < 0.95
+
+
+def test_snr_channel_drops_far_links() -> None:
+    cfg = ChannelConfig(loss_model="snr", propagation_delay=False)
+    chan = AcousticChannel(cfg, num_envs=4, n_vehicles=3)
+    pos = np.zeros((4, 3, 3))
+    pos[:, 1, 0] = 100.0
+    pos[:, 2, 0] = 20000.0  # far away from both others
+    _run(chan, pos, 0.5, 20, np.random.default_rng(2))
+    assert np.all(chan.delivered_count[:, 0, 1] == chan.sent_count[:, 0])
+    assert np.all(chan.delivered_count[:, :, 2] == 0) and np.all(chan.delivered_count[:, 2] == 0)
+
+
+def test_uniform_quantisation_error_bounded() -> None:
+    cfg = ChannelConfig(quantization="uniform", message_bits=10, value_min=-5.0, value_max=5.0)
+    x = np.random.default_rng(3).uniform(-5.0, 5.0, 10000)
+    q = quantize(x, cfg)
+    half_step = 0.5 * 10.0 / (2**10 - 1)
+    assert np.max(np.abs(q - x)) <= half_step * (1 + 1e-9)
+    assert np.unique(q).size <= 2**10
+    np.testing.assert_array_equal(quantize(np.array([-9.0, 9.0]), cfg), [-5.0, 5.0])
+    np.testing.assert_array_equal(quantize(np.array([-5.0, 5.0]), cfg), [-5.0, 5.0])
+    one_bit = ChannelConfig(quantization="uniform", message_bits=1, value_min=0, value_max=1)
+    np.testing.assert_array_equal(quantize(np.array([0.2, 0.7]), one_bit), [0.0, 1.0])
+
+
+def test_float32_round_trip() -> None:
+    cfg = ChannelConfig()
+    x = np.array([0.1, 123.456789, 1e-3, -7.0])
+    q = quantize(x, cfg)
+    np.testing.assert_array_equal(q, x.astype(np.float32).astype(np.float64))
+    assert q.dtype == np.float64
+    np.testing.assert_array_equal(quantize(q, cfg), q)  # idempotent
+    assert np.max(np.abs(q - x) / np.abs(x)) < 2**-24 * 1.0001
+    x64 = ChannelConfig(quantization="float64", message_bits=64)
+    np.testing.assert_array_equal(quantize(x, x64), x)
+
+
+def test_channel_delivers_quantised_value() -> None:
+    cfg = ChannelConfig(
+        quantization="uniform", message_bits=4, value_min=0, value_max=15, propagation_delay=False
+    )
+    chan = AcousticChannel(cfg, 1, 2)
+    chan.step(
+        0.0,
+        0.1,
+        _line_positions(1, 5.0),
+        np.ones((1, 2), bool),
+        np.array([[3.4, 20.0]]),
+        np.random.default_rng(0),
+    )
+    assert chan.last_value[0, 0, 1] == 3.0 and chan.last_value[0, 1, 0] == 15.0
+
+
+def test_newer_message_overwrites_pending() -> None:
+    # 3000 m -> 2 s delay; the budget allows (and the sender uses) one message every 0.5 s
+    cfg = ChannelConfig(quantization="float64", message_bits=64, bandwidth_bps=128.0)
+    chan = AcousticChannel(cfg, 1, 2)
+    pos = _line_positions(1, 3000.0)
+    _run(chan, pos, 0.5, 10, np.random.default_rng(0))
+    # sent at t = 0, 0.5, ..., 4.5: each one is overwritten in flight by the next (single
+    # pending slot per link), so with delay > send interval nothing is ever delivered.
+    assert chan.overwritten_count[0, 0, 1] == 9
+    assert chan.delivered_count[0, 0, 1] == 0
+    assert chan.pending_tx_time_s[0, 0, 1] == 4.5
+    # once the sender stops, the last message arrives 2 s after it was sent
+    quiet = np.zeros((1, 2), dtype=bool)
+    for k in range(10, 15):
+        chan.step(np.array([k * 0.5]), 0.5, pos, quiet, np.zeros((1, 2)), np.random.default_rng(0))
+    assert chan.delivered_count[0, 0, 1] == 1
+    assert chan.last_tx_time_s[0, 0, 1] == 4.5
+    assert chan.last_rx_time_s[0, 0, 1] == pytest.approx(6.5)
+
+
+def test_delay_shorter_than_interval_delivers_every_message() -> None:
+    cfg = ChannelConfig(quantization="float64", message_bits=64, bandwidth_bps=128.0)
+    chan = AcousticChannel(cfg, 1, 2)
+    _run(chan, _line_positions(1, 600.0), 0.5, 10, np.random.default_rng(0))  # 0.4 s delay
+    assert chan.overwritten_count[0, 0, 1] == 0
+    assert chan.delivered_count[0, 0, 1] == 10
+    assert chan.last_tx_time_s[0, 0, 1] == 4.5
+    assert chan.last_rx_time_s[0, 0, 1] == pytest.approx(4.9)
+
+
+def test_reset_mask() -> None:
+    cfg = ChannelConfig(propagation_delay=False)
+    chan = AcousticChannel(cfg, 3, 2)
+    _run(chan, _line_positions(3, 5.0), 0.1, 5, np.random.default_rng(0))
+    chan.reset(np.array([True, False, False]))
+    assert np.all(np.isnan(chan.last_value[0])) and np.all(chan.delivered_count[0] == 0)
+    assert chan.delivered_count[1, 0, 1] > 0
+    assert np.all(chan.tokens[0] == cfg.capacity_bits)
+
+
+def test_determinism_with_seeded_rng() -> None:
+    cfg = ChannelConfig(loss_model="bernoulli", loss_probability=0.5)
+
+    def final_state(seed: int) -> tuple[np.ndarray, np.ndarray]:
+        chan = AcousticChannel(cfg, 5, 3)
+        rng = np.random.default_rng(seed)
+        pos = rng.uniform(0, 2000, (5, 3, 3))
+        _run(chan, pos, 0.1, 50, rng, values_fn=lambda k: np.full((5, 3), float(k)))
+        return chan.last_value.copy(), chan.delivered_count.copy()
+
+    a, b = final_state(11), final_state(11)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert not np.array_equal(a[1], final_state(12)[1])
+
+
+def test_link_ranges_symmetric_3d() -> None:
+    pos = np.array([[[0.0, 0.0, 0.0], [3.0, 4.0, 12.0]]])
+    r = link_ranges(pos)
+    np.testing.assert_allclose(r, [[[0.0, 13.0], [13.0, 0.0]]])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"bandwidth_bps": 0.0}, "bandwidth_bps"),
+        ({"bandwidth_bps": -5.0}, "bandwidth_bps"),
+        ({"loss_probability": 1.5}, "loss_probability"),
+        ({"loss_probability": -0.1}, "loss_probability"),
+        ({"message_bits": 0, "quantization": "uniform"}, "message_bits"),
+        ({"message_bits": 16}, "message_bits"),  # float32 needs 32 bits
+        ({"message_bits": 32, "quantization": "float64"}, "message_bits"),
+        ({"quantization": "uniform", "value_min": 1.0, "value_max": 1.0}, "value_max"),
+        ({"quantization": "int8"}, "quantization"),
+        ({"loss_model": "gilbert"}, "loss_model"),
+        ({"sound_speed_mps": 0.0}, "sound_speed_mps"),
+        ({"snr_width_db": 0.0}, "snr_width_db"),
+        ({"bandwidth_hz": -1.0}, "bandwidth_hz"),
+        ({"absorption_db_per_km": -1.0}, "absorption_db_per_km"),
+        ({"source_level_db": float("nan")}, "source_level_db"),
+    ],
+)
+def test_bad_config_names_parameter(kwargs: dict, name: str) -> None:
+    with pytest.raises(ValueError, match=f"ChannelConfig.{name}"):
+        ChannelConfig(**kwargs)
+
+
+def test_unknown_names_list_accepted_ones() -> None:
+    with pytest.raises(ValueError, match="'none', 'bernoulli', 'snr'"):
+        ChannelConfig(loss_model="gilbert")
+    with pytest.raises(ValueError, match="'float32', 'float64', 'uniform'"):
+        ChannelConfig(quantization="int8")

@@ -1,0 +1,149 @@
+"""Tests for the Gauss-Markov ocean current (auv_envs.core.current)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from auv_envs.core.current import CurrentConfig, OceanCurrent
+
+
+def _run(cfg: CurrentConfig, num_envs: int, dt: float, n_steps: int, seed: int) -> np.ndarray:
+    """Simulate from the mean state; return the speed history (n_steps, num_envs)."""
+    rng = np.random.default_rng(seed)
+    cur = OceanCurrent(cfg, num_envs)  # starts exactly at the mean, zero variance
+    out = np.empty((n_steps, num_envs))
+    for k in range(n_steps):
+        cur.step(dt, rng)
+        out[k] = cur.speed
+    return out
+
+
+@pytest.mark.parametrize("dt", [0.1, 1.0])
+def test_stationary_mean_and_std_independent_of_dt(dt: float) -> None:
+    cfg = CurrentConfig(mean_speed_mps=0.5, speed_std_mps=0.05, time_constant_s=5.0)
+    horizon_s = 30.0  # 6 time constants: transient variance factor 1 - exp(-12) ~ 1
+    hist = _run(cfg, num_envs=4000, dt=dt, n_steps=round(horizon_s / dt), seed=1)
+    tail = hist[round(15.0 / dt) :]  # past 3 time constants
+    assert tail.mean() == pytest.approx(0.5, rel=0.01)
+    assert tail.std() == pytest.approx(0.05, rel=0.03)
+
+
+@pytest.mark.parametrize("dt", [0.1, 1.0])
+def test_autocorrelation_decays_with_time_constant(dt: float) -> None:
+    cfg = CurrentConfig(mean_speed_mps=0.5, speed_std_mps=0.05, time_constant_s=5.0)
+    rng = np.random.default_rng(2)
+    cur = OceanCurrent(cfg, 20000)
+    cur.reset(None, rng)
+    v0 = cur.speed.copy()
+    for _ in range(round(5.0 / dt)):
+        cur.step(dt, rng)
+    corr = np.corrcoef(v0, cur.speed)[0, 1]
+    assert corr == pytest.approx(math.exp(-1.0), abs=0.03)
+
+
+def test_direction_process_stationary() -> None:
+    cfg = CurrentConfig(
+        mean_speed_mps=0.3, time_constant_s=5.0, mean_direction_rad=1.0, direction_std_rad=0.2
+    )
+    rng = np.random.default_rng(3)
+    cur = OceanCurrent(cfg, 20000)
+    cur.reset(None, rng)
+    for _ in range(50):
+        cur.step(0.2, rng)
+    assert cur.direction.mean() == pytest.approx(1.0, abs=0.01)
+    assert cur.direction.std() == pytest.approx(0.2, rel=0.03)
+    np.testing.assert_allclose(cur.speed, 0.3)  # zero speed std: speed untouched
+
+
+def test_saturation_bounds_hold() -> None:
+    cfg = CurrentConfig(
+        mean_speed_mps=0.5,
+        speed_std_mps=0.5,
+        min_speed_mps=0.3,
+        max_speed_mps=0.7,
+        time_constant_s=2.0,
+    )
+    rng = np.random.default_rng(4)
+    cur = OceanCurrent(cfg, 1000)
+    cur.reset(None, rng)
+    assert cur.speed.min() >= 0.3 and cur.speed.max() <= 0.7
+    for _ in range(100):
+        cur.step(0.5, rng)
+        assert cur.speed.min() >= 0.3 and cur.speed.max() <= 0.7
+    # both bounds are actually reached with this wide std
+    assert np.isclose(cur.speed, 0.3).any() and np.isclose(cur.speed, 0.7).any()
+
+
+def test_zero_std_gives_constant_current_without_draws() -> None:
+    cfg = CurrentConfig(mean_speed_mps=0.4, mean_direction_rad=math.pi / 2)
+    assert cfg.enabled
+    rng = np.random.default_rng(5)
+    state_before = rng.bit_generator.state
+    cur = OceanCurrent(cfg, 3)
+    cur.reset(None, rng)
+    for _ in range(10):
+        cur.step(0.1, rng)
+    assert rng.bit_generator.state == state_before  # no random numbers consumed
+    np.testing.assert_allclose(cur.velocity(), [[0.0, 0.4]] * 3, atol=1e-15)
+
+
+def test_velocity_components_and_enabled_flag() -> None:
+    assert not CurrentConfig().enabled
+    assert CurrentConfig(speed_std_mps=0.1).enabled
+    cur = OceanCurrent(CurrentConfig(mean_speed_mps=0.2, mean_direction_rad=math.pi), 2)
+    vel = cur.velocity()
+    assert vel.shape == (2, 2)
+    np.testing.assert_allclose(vel, [[-0.2, 0.0]] * 2, atol=1e-15)
+
+
+def test_reset_mask_only_touches_selected_envs() -> None:
+    cfg = CurrentConfig(mean_speed_mps=0.5, speed_std_mps=0.1)
+    rng = np.random.default_rng(6)
+    cur = OceanCurrent(cfg, 4)
+    cur.reset(np.array([False, True, False, True]), rng)
+    np.testing.assert_array_equal(cur.speed[[0, 2]], 0.5)
+    assert np.all(cur.speed[[1, 3]] != 0.5)
+
+
+def test_determinism_with_same_seed() -> None:
+    cfg = CurrentConfig(
+        mean_speed_mps=0.5, speed_std_mps=0.1, direction_std_rad=0.3, time_constant_s=10.0
+    )
+
+    def trajectory(seed: int) -> np.ndarray:
+        rng = np.random.default_rng(seed)
+        cur = OceanCurrent(cfg, 8)
+        cur.reset(None, rng)
+        for _ in range(20):
+            cur.step(0.1, rng)
+        return cur.velocity()
+
+    np.testing.assert_array_equal(trajectory(7), trajectory(7))
+    assert not np.array_equal(trajectory(7), trajectory(8))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"time_constant_s": -1.0}, "time_constant_s"),
+        ({"time_constant_s": 0.0}, "time_constant_s"),
+        ({"speed_std_mps": -0.1}, "speed_std_mps"),
+        ({"direction_std_rad": -0.1}, "direction_std_rad"),
+        ({"min_speed_mps": -0.1}, "min_speed_mps"),
+        ({"mean_speed_mps": 2.0}, "mean_speed_mps"),
+        ({"min_speed_mps": 0.5, "max_speed_mps": 0.2, "mean_speed_mps": 0.3}, "max_speed_mps"),
+        ({"mean_speed_mps": float("nan")}, "mean_speed_mps"),
+        ({"mean_direction_rad": float("inf")}, "mean_direction_rad"),
+    ],
+)
+def test_bad_config_names_parameter(kwargs: dict, name: str) -> None:
+    with pytest.raises(ValueError, match=f"CurrentConfig.{name}"):
+        CurrentConfig(**kwargs)
+
+
+def test_time_constant_message_states_range() -> None:
+    with pytest.raises(ValueError, match=r"time_constant_s must be > 0 s, got -1"):
+        CurrentConfig(time_constant_s=-1)
