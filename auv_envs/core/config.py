@@ -102,6 +102,8 @@ class SimConfig:
         leader_speed_mps: the mission's desired speed v_1^d (m/s).
         current, channel: ocean current and acoustic channel configs (channel None = no channel).
         table_spacing_m: arc-length spacing of the path tables (m).
+        backend: "auto" (the compiled Numba kernels when Numba is installed, else NumPy),
+            "numpy" (the reference implementation) or "numba".
     """
 
     pipeline: PipelineSpec = "paper"
@@ -118,6 +120,7 @@ class SimConfig:
     current: CurrentConfig = field(default_factory=CurrentConfig)
     channel: ChannelConfig | None = None
     table_spacing_m: float = 0.05
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
         lat = _tuple("lateral_offsets_m", self.lateral_offsets_m)
@@ -134,6 +137,7 @@ class SimConfig:
             raise ValueError("along_track_offsets_m[0] (the leader's) must be 0")
         check_choice("vehicle_model", self.vehicle_model, tuple(MODELS))
         check_choice("integrator", self.integrator, tuple(INTEGRATORS))
+        check_choice("backend", self.backend, ("auto", "numpy", "numba"))
         check_range("dt_s", self.dt_s, 0.0, 2.0, low_inclusive=False, unit="s")
         check_positive("virtual_target_gain", self.virtual_target_gain, "1/s")
         check_range("leader_speed_mps", self.leader_speed_mps, 0.0, 5.0, False, unit="m/s")

@@ -29,7 +29,8 @@ SEABED_DEPTH_M = 10.0  #: depth of the pipeline (seabed) for the built-in shapes
 #: lane (the followers +-7.07 m abeam of the leader) but 7 m off its formation slot along the
 #: track and heading 45 deg off the pipeline (initial heading due east): the fleet must turn onto
 #: its lanes and build the triangle. Then the pipeline turns left (R = 50 m, 90 deg), runs
-#: straight and ends on a long right turn (R = 50 m, 220 deg) so that the last minute of the mission is flown on a curve, where the
+#: straight and ends on a long right turn (R = 50 m, 220 deg) so that the last minute of the
+#: mission is flown on a curve, where the
 #: paper's speed law and the feed-forward law differ. Minimum radius of curvature: 50 m.
 PAPER_SEGMENTS: tuple[tuple[float, float], ...] = (
     (70.0, 0.0),

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from auv_envs.core import kernels
 from auv_envs.core import state as st
 from auv_envs.core.channel import AcousticChannel
 from auv_envs.core.config import SimConfig
@@ -76,6 +77,15 @@ def build_paths(config: SimConfig) -> tuple[list[PathTable], list[PathTable]]:
     return pipes, paths
 
 
+def resolve_backend(name: str) -> str:
+    """ "numba" or "numpy" for a config's backend ("auto" picks Numba when it is installed)."""
+    if name == "numba" and not kernels.HAVE_NUMBA:
+        raise ValueError('backend="numba" needs Numba: pip install "auv_envs[fast]"')
+    if name == "auto":
+        return "numba" if kernels.HAVE_NUMBA else "numpy"
+    return name
+
+
 class Simulator:
     """Batched simulation of ``num_envs`` scenarios of ``config.n_vehicles`` vehicles each."""
 
@@ -103,6 +113,16 @@ class Simulator:
         self.channel = AcousticChannel(config.channel, E, V) if config.channel else None
         self.last_command = np.zeros((E, V, self.model.command_dim))
         self._obs: Observables | None = None
+        self.backend = resolve_backend(config.backend)
+        if self.backend == "numba":
+            self._tables = kernels.pack_tables(self.bank)
+            self._params = kernels.pack_params(self.model, config.virtual_target_gain)
+            self._code = kernels.model_code(self.model)
+            self._integ = 0 if config.integrator == "euler" else 1
+            parallel = E * V >= kernels.PARALLEL_THRESHOLD
+            self._step_kernel = kernels.step_parallel if parallel else kernels.step_serial
+            self._obs_kernel = kernels.observe_parallel if parallel else kernels.observe_serial
+            self._obs_buffer = np.zeros((E, V, len(kernels.OBS_FIELDS)))
 
     # ------------------------------------------------------------------ reset
     def reset(self, seeds: np.ndarray | None = None, mask: np.ndarray | None = None) -> None:
@@ -172,9 +192,12 @@ class Simulator:
         def f(y: np.ndarray) -> np.ndarray:
             d = model.derivatives(y, command, current, z_ref)
             pt = bank.lookup(pidx, y[..., st.S])
-            v_t, beta = speed_and_sideslip(y[..., st.U], y[..., st.V])
-            s_e, _, psi_e = frenet_errors(y[..., st.X], y[..., st.Y], y[..., st.PSI] + beta, pt)
-            d[..., st.S] = virtual_target_rate(s_e, psi_e, v_t, k1)
+            cf, sf = np.cos(pt.psi), np.sin(pt.psi)
+            s_e = cf * (y[..., st.X] - pt.x) + sf * (y[..., st.Y] - pt.y)
+            # v_t cos psi_e as the projection of the velocity through the water on the tangent
+            # (the same value without atan2/hypot): s' = k1 s_e + v_t cos psi_e.
+            vx, vy = d[..., st.X] - current[..., 0], d[..., st.Y] - current[..., 1]
+            d[..., st.S] = k1 * s_e + (vx * cf + vy * sf)
             return d
 
         return f
@@ -196,14 +219,22 @@ class Simulator:
                 along-path length (``Observables.sigma``), as in the paper.
         """
         command = self.model.saturate(self.check_command(command))
-        obs = self.observables()
-        self.model.prepare(self.state, command)
-        current = self.current.velocity()[:, None, :]
-        f = self._rhs(command, current, obs.target_xyz[..., 2])
-        y = self._integrate(f, self.state, self.config.dt_s)
-        y[..., st.PSI] = wrap_angle(y[..., st.PSI])
-        y[..., st.S] = np.minimum(y[..., st.S], self.bank.lengths[self.path_index])
-        self.state = y
+        obs = self.observables() if (self.backend == "numpy" or self.channel) else None
+        if self.backend == "numba":
+            b = self.bank
+            self._step_kernel(
+                self.state, command, self.current.velocity(), self.path_index, self._params,
+                self._code, self._integ, self.config.dt_s, self._tables, b.kmax, b.ds,
+                b.n_samples, b.lengths,
+            )  # fmt: skip
+        else:
+            self.model.prepare(self.state, command)
+            current = self.current.velocity()[:, None, :]
+            f = self._rhs(command, current, obs.target_xyz[..., 2])
+            y = self._integrate(f, self.state, self.config.dt_s)
+            y[..., st.PSI] = wrap_angle(y[..., st.PSI])
+            y[..., st.S] = np.minimum(y[..., st.S], self.bank.lengths[self.path_index])
+            self.state = y
         self.last_command = command
         if self.channel is not None and transmit is not None:
             values = obs.sigma if message is None else np.asarray(message, dtype=float)
@@ -234,7 +265,15 @@ class Simulator:
     # ------------------------------------------------------------ observables
     def observables(self) -> Observables:
         """Derived quantities of the current state (computed once per step, then cached)."""
-        if self._obs is None:
+        if self._obs is None and self.backend == "numba":
+            b, out = self.bank, self._obs_buffer
+            self._obs_kernel(
+                self.state, self.path_index, self.lateral_offsets, self.pipeline_bank.psi_start,
+                self.pipeline_index, self.config.virtual_target_gain, self._tables, b.kmax, b.ds,
+                b.n_samples, b.lengths, out,
+            )  # fmt: skip
+            self._obs = Observables(*(out[..., i] for i in range(11)), target_xyz=out[..., 11:14])
+        elif self._obs is None:
             y = self.state
             pt = self.bank.lookup(self.path_index, y[..., st.S])
             v_t, beta = speed_and_sideslip(y[..., st.U], y[..., st.V])

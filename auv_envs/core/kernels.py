@@ -1,0 +1,241 @@
+"""Compiled (Numba) kernels for the simulator's hot path: one fused loop over all vehicles.
+
+The NumPy implementation in :mod:`auv_envs.core.simulator` (vehicle models, path look-up, RK4)
+is the reference; these kernels compute the same step and the same observables for every
+vehicle independently (so results do not depend on batch composition) in one pass with no
+temporaries. They are used when Numba is installed (``pip install auv_envs[fast]``) and
+``SimConfig``'s backend allows it; ``tests/test_kernels.py`` checks they agree with the reference
+to round-off. Each (env, vehicle) is integrated by RK4 (or Euler) with its command held.
+
+Model codes: 0 kinematic, 1 dynamic. Parameter vector layout: see :func:`pack_params`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # Numba is optional
+    import numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised on machines without numba
+    numba = None
+    HAVE_NUMBA = False
+
+from auv_envs.core import state as st
+from auv_envs.core.vehicles import DynamicModel, KinematicModel, VehicleModel
+
+#: indices into the parameter vector
+P_K1, P_KSPEED = 0, 1
+P_MU, P_MV, P_MR, P_MUV = 2, 3, 4, 5
+P_XU, P_XUU, P_YV, P_YVV, P_NR, P_NRR = 6, 7, 8, 9, 10, 11
+P_MW, P_ZW, P_ZWW, P_TWMAX, P_WN = 12, 13, 14, 15, 16
+N_PARAMS = 17
+
+#: columns of the observables array written by :func:`observe`
+OBS_FIELDS = (
+    "v_t", "beta", "course", "s_e", "y_e", "psi_e", "depth_error", "s_dot", "curvature",
+    "path_heading", "sigma", "target_x", "target_y", "target_z",
+)  # fmt: skip
+
+
+def pack_params(model: VehicleModel, virtual_target_gain: float) -> np.ndarray:
+    """The kernel's flat parameter vector for ``model`` (see the P_* indices)."""
+    p = np.zeros(N_PARAMS)
+    p[P_K1] = virtual_target_gain
+    if isinstance(model, KinematicModel):
+        p[P_KSPEED] = model.params.speed_response_rate_hz
+    elif isinstance(model, DynamicModel):
+        d = model.params
+        p[P_MU], p[P_MV], p[P_MR], p[P_MUV] = d.m_u, d.m_v, d.m_r, d.m_uv
+        p[P_XU], p[P_XUU], p[P_YV] = d.X_u_kg_s, d.X_uu_kg_m, d.Y_v_kg_s
+        p[P_YVV], p[P_NR], p[P_NRR] = d.Y_vv_kg_m, d.N_r_kg_m2_s, d.N_rr_kg_m2
+    else:  # pragma: no cover
+        raise TypeError(f"no kernel for vehicle model {type(model).__name__}")
+    h = model.heave
+    p[P_MW], p[P_ZW], p[P_ZWW] = h.m_w, h.Z_w_kg_s, h.Z_ww_kg_m
+    p[P_TWMAX], p[P_WN] = h.max_tau_w_N, h.natural_frequency_rad_s
+    return p
+
+
+def model_code(model: VehicleModel) -> int:
+    return 1 if isinstance(model, DynamicModel) else 0
+
+
+if HAVE_NUMBA:
+    _jit = numba.njit(cache=True, fastmath=False, nogil=True)
+
+    @_jit
+    def _lookup(tab, kmax, ds, nsamp, lengths, p, s):
+        """Path look-up (same arithmetic as PathBank.lookup) -> (x, y, z, psi, c)."""
+        length = lengths[p]
+        sc = min(max(s, 0.0), length)
+        h = ds[p]
+        u = sc / h
+        k = min(int(u), nsamp[p] - 2)
+        t = u - k
+        i0 = p * kmax + k
+        i1 = i0 + 1
+        t2 = t * t
+        t3 = t2 * t
+        h00 = 2 * t3 - 3 * t2 + 1
+        h10 = (t3 - 2 * t2 + t) * h
+        h01 = -2 * t3 + 3 * t2
+        h11 = (t3 - t2) * h
+        x = h00 * tab[0, i0] + h10 * tab[5, i0] + h01 * tab[0, i1] + h11 * tab[5, i1]
+        y = h00 * tab[1, i0] + h10 * tab[6, i0] + h01 * tab[1, i1] + h11 * tab[6, i1]
+        z = tab[2, i0] + t * (tab[2, i1] - tab[2, i0])
+        psi = tab[3, i0] + t * (tab[3, i1] - tab[3, i0])
+        c = tab[4, i0] + t * (tab[4, i1] - tab[4, i0])
+        extra = s - sc
+        if extra != 0.0:
+            x = x + extra * math.cos(psi)
+            y = y + extra * math.sin(psi)
+            c = 0.0
+        return x, y, z, psi, c
+
+    @_jit
+    def _wrap(a):
+        return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+    @_jit
+    def _speed_beta(u, v):
+        if v == 0.0:  # kinematic model: no sideslip (same values as the general formula)
+            return u, 0.0
+        sgn = -1.0 if u < 0.0 else 1.0
+        return sgn * math.hypot(u, v), sgn * math.atan2(v, abs(u))
+
+    @_jit
+    def _rhs(y, cmd, cx, cy, zref, prm, code, tab, kmax, ds, nsamp, lengths, p):
+        """State derivative as a 9-tuple (same equations as the NumPy models)."""
+        x0, x1, z, psi, u, v, r, w, s_arc = y
+        c, s = math.cos(psi), math.sin(psi)
+        if code == 0:
+            du = prm[P_KSPEED] * (cmd[0] - u)
+            dv = 0.0
+            dr = 0.0
+        else:
+            fu = (prm[P_XU] + prm[P_XUU] * abs(u)) * u
+            fv = (prm[P_YV] + prm[P_YVV] * abs(v)) * v
+            fr = (prm[P_NR] + prm[P_NRR] * abs(r)) * r
+            du = (cmd[0] + prm[P_MV] * v * r + fu) / prm[P_MU]
+            dv = (cmd[1] + (-prm[P_MU] * u * r) + fv) / prm[P_MV]
+            dr = (cmd[2] + prm[P_MUV] * u * v + fr) / prm[P_MR]
+        wn, mw = prm[P_WN], prm[P_MW]
+        fw = (prm[P_ZW] + prm[P_ZWW] * abs(w)) * w
+        tau = mw * (-(wn**2) * (z - zref) - 2.0 * wn * w) - fw
+        tmax = prm[P_TWMAX]
+        tau = min(max(tau, -tmax), tmax)
+        px, py, _, ppsi, _ = _lookup(tab, kmax, ds, nsamp, lengths, p, s_arc)
+        cf, sf = math.cos(ppsi), math.sin(ppsi)
+        s_e = cf * (x0 - px) + sf * (x1 - py)
+        vx = u * c - v * s  # velocity through the water, = v_t (cos psi_W, sin psi_W)
+        vy = u * s + v * c
+        return (
+            vx + cx, vy + cy, w, r, du, dv, dr, (tau + fw) / mw,
+            prm[P_K1] * s_e + (vx * cf + vy * sf),  # s' = k1 s_e + v_t cos psi_e
+        )  # fmt: skip
+
+    @_jit
+    def _axpy(y, a, k):
+        return (
+            y[0] + a * k[0], y[1] + a * k[1], y[2] + a * k[2], y[3] + a * k[3], y[4] + a * k[4],
+            y[5] + a * k[5], y[6] + a * k[6], y[7] + a * k[7], y[8] + a * k[8],
+        )  # fmt: skip
+
+    @_jit
+    def _step_one(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp,
+                  lengths, e, v):  # fmt: skip
+        p = pidx[e, v]
+        row = state[e, v]
+        c = cmd[e, v]
+        if code == 0:  # the kinematic model's yaw rate is its command; no sway
+            row[6] = c[1]
+            row[5] = 0.0
+        y0 = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
+        zref = _lookup(tab, kmax, ds, nsamp, lengths, p, y0[8])[2]
+        cx, cy = current[e, 0], current[e, 1]
+        k1 = _rhs(y0, c, cx, cy, zref, prm, code, tab, kmax, ds, nsamp, lengths, p)
+        if integ == 0:
+            y1 = _axpy(y0, dt, k1)
+        else:
+            k2 = _rhs(_axpy(y0, 0.5 * dt, k1), c, cx, cy, zref, prm, code, tab, kmax, ds, nsamp,
+                      lengths, p)  # fmt: skip
+            k3 = _rhs(_axpy(y0, 0.5 * dt, k2), c, cx, cy, zref, prm, code, tab, kmax, ds, nsamp,
+                      lengths, p)  # fmt: skip
+            k4 = _rhs(_axpy(y0, dt, k3), c, cx, cy, zref, prm, code, tab, kmax, ds, nsamp,
+                      lengths, p)  # fmt: skip
+            h = dt / 6.0
+            for i in range(9):
+                row[i] = y0[i] + h * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            row[3] = _wrap(row[3])
+            row[8] = min(row[8], lengths[p])
+            return
+        for i in range(9):
+            row[i] = y1[i]
+        row[3] = _wrap(row[3])
+        row[8] = min(row[8], lengths[p])
+
+    def _make_step(parallel: bool):
+        loop = numba.prange if parallel else range
+
+        @numba.njit(cache=True, parallel=parallel, nogil=True)
+        def step_kernel(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp,
+                        lengths):  # fmt: skip
+            E, V = state.shape[0], state.shape[1]
+            for e in loop(E):
+                for v in range(V):
+                    _step_one(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds,
+                              nsamp, lengths, e, v)  # fmt: skip
+
+        return step_kernel
+
+    def _make_observe(parallel: bool):
+        loop = numba.prange if parallel else range
+
+        @numba.njit(cache=True, parallel=parallel, nogil=True)
+        def observe_kernel(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp,
+                           lengths, out):  # fmt: skip
+            E, V = state.shape[0], state.shape[1]
+            for e in loop(E):
+                for v in range(V):
+                    p = pidx[e, v]
+                    y = state[e, v]
+                    px, py, pz, ppsi, pc = _lookup(tab, kmax, ds, nsamp, lengths, p, y[8])
+                    vt, beta = _speed_beta(y[4], y[5])
+                    course = y[3] + beta
+                    cf, sf = math.cos(ppsi), math.sin(ppsi)
+                    dx, dy = y[0] - px, y[1] - py
+                    s_e = cf * dx + sf * dy
+                    psi_e = _wrap(course - ppsi)
+                    o = out[e, v]
+                    o[0], o[1], o[2] = vt, beta, course
+                    o[3], o[4], o[5] = s_e, -sf * dx + cf * dy, psi_e
+                    o[6] = y[2] - pz
+                    o[7] = k1 * s_e + vt * math.cos(psi_e)
+                    o[8], o[9] = pc, ppsi
+                    o[10] = y[8] + lat[v] * (ppsi - psi_start[pipe_idx[e]])
+                    o[11], o[12], o[13] = px, py, pz
+
+        return observe_kernel
+
+    step_serial = _make_step(False)
+    step_parallel = _make_step(True)
+    observe_serial = _make_observe(False)
+    observe_parallel = _make_observe(True)
+
+#: batches with at least this many vehicles use the multi-threaded kernels
+PARALLEL_THRESHOLD = 4096
+
+
+def pack_tables(bank) -> np.ndarray:
+    """(7, n_paths * kmax) table rows x, y, z, psi, c, cos psi, sin psi of a PathBank."""
+    return np.ascontiguousarray(
+        np.stack([bank._x, bank._y, bank._z, bank._psi, bank._c, bank._cos, bank._sin])
+    )
+
+
+__all__ = ["HAVE_NUMBA", "OBS_FIELDS", "PARALLEL_THRESHOLD", "pack_params", "pack_tables"]
+_ = st  # the state layout documented in auv_envs.core.state is the one hard-coded above

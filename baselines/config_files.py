@@ -1,0 +1,62 @@
+"""Reading the programs' YAML configs into validated dataclasses, and saving them with results."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from agents.controllers import CoordinationGains, PathFollowingGains
+from auv_envs.core.config import SimConfig
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """A YAML mapping from ``path``; a clear error if the file is missing or not a mapping."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"config file not found: {p}")
+    with p.open() as f:
+        data = yaml.safe_load(f)
+    if not isinstance(data, Mapping):
+        raise ValueError(f"config file {p} must hold a YAML mapping at the top level")
+    return dict(data)
+
+
+def check_keys(section: str, data: Mapping[str, Any], allowed: set[str]) -> None:
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ValueError(f"unknown keys {unknown} in '{section}'; accepted: {sorted(allowed)}")
+
+
+def gains_from_dict(data: Mapping[str, Any] | None) -> tuple[PathFollowingGains, CoordinationGains]:
+    data = dict(data or {})
+    check_keys("gains", data, {"path_following", "coordination"})
+    try:
+        pf = PathFollowingGains(**dict(data.get("path_following") or {}))
+        co = CoordinationGains(**dict(data.get("coordination") or {}))
+    except TypeError as e:  # unknown gain name
+        raise ValueError(f"gains: {e}") from None
+    return pf, co
+
+
+def sim_from_dict(data: Mapping[str, Any] | None) -> SimConfig:
+    return SimConfig.from_dict(dict(data or {}))
+
+
+def save_yaml(data: Mapping[str, Any], path: str | Path) -> None:
+    Path(path).write_text(yaml.safe_dump(_plain(data), sort_keys=False))
+
+
+def _plain(v: Any) -> Any:
+    """YAML-safe plain data (tuples to lists, numpy scalars to floats)."""
+    if isinstance(v, Mapping):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if hasattr(v, "tolist"):
+        return _plain(v.tolist())
+    return v

@@ -1,0 +1,57 @@
+"""The compiled kernels agree with the NumPy reference implementation of the simulator."""
+
+import numpy as np
+import pytest
+
+from auv_envs.core import kernels
+from auv_envs.core.config import SimConfig, StartConfig
+from auv_envs.core.current import CurrentConfig
+from auv_envs.core.simulator import Simulator
+
+pytestmark = pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba not installed")
+
+FIELDS = ("v_t", "beta", "course", "s_e", "y_e", "psi_e", "depth_error", "s_dot", "curvature",
+          "path_heading", "sigma", "target_xyz")  # fmt: skip
+
+
+@pytest.mark.parametrize("model", ["kinematic", "dynamic"])
+@pytest.mark.parametrize("integrator", ["rk4", "euler"])
+def test_numba_matches_numpy(model: str, integrator: str) -> None:
+    start = StartConfig(position_noise_m=3.0, heading_noise_rad=0.4, speed_noise_mps=0.05)
+    cfg = SimConfig(
+        vehicle_model=model,
+        integrator=integrator,
+        start=start,
+        current=CurrentConfig(mean_speed_mps=0.2, speed_std_mps=0.05, max_speed_mps=0.5),
+    )
+    sims = [Simulator(cfg.replace(backend=b), num_envs=5) for b in ("numpy", "numba")]
+    rng = np.random.default_rng(1)
+    for sim in sims:
+        sim.reset(seeds=np.arange(5) + 10)
+    for _ in range(150):
+        # random commands beyond the limits on purpose: saturation must agree too
+        cmd = rng.uniform(-1.5, 1.5, (5, 3, sims[0].model.command_dim)) * sims[0].model.command_high
+        for sim in sims:
+            sim.step(cmd)
+    a, b = sims
+    scale = np.maximum(1.0, np.abs(a.state))
+    assert np.all(np.abs(a.state - b.state) / scale < 1e-10)
+    oa, ob = a.observables(), b.observables()
+    for f in FIELDS:
+        np.testing.assert_allclose(getattr(oa, f), getattr(ob, f), rtol=1e-10, atol=1e-10)
+
+
+def test_parallel_kernel_matches_serial() -> None:
+    cfg = SimConfig(backend="numba", start=StartConfig(position_noise_m=2.0))
+    sim = Simulator(cfg, num_envs=64)
+    sim.reset(seeds=np.arange(64))
+    state = sim.state.copy()
+    cmd = np.tile(np.array([1.2, 0.05]), (64, 3, 1))
+    b = sim.bank
+    outs = []
+    for kern in (kernels.step_serial, kernels.step_parallel):
+        s = state.copy()
+        args = (sim.path_index, sim._params, sim._code, sim._integ, 0.1, sim._tables)
+        kern(s, cmd, sim.current.velocity(), *args, b.kmax, b.ds, b.n_samples, b.lengths)
+        outs.append(s)
+    np.testing.assert_array_equal(outs[0], outs[1])
