@@ -27,7 +27,7 @@ from auv_envs.core.current import CurrentConfig
 from auv_envs.core.geometry import PathTable
 from auv_envs.core.integrators import INTEGRATORS
 from auv_envs.core.validation import check_choice, check_finite, check_positive, check_range
-from auv_envs.core.vehicles import MODELS
+from auv_envs.core.vehicles import MODELS, DynamicParams, HeaveParams, KinematicParams
 
 PAPER_INITIAL_POSITIONS_M = ((30.0, -30.0, 5.0), (20.0, -30.0, 0.0), (40.0, -30.0, 0.0))
 
@@ -100,6 +100,7 @@ class SimConfig:
         dt_s: fixed integration step (s); integrator: "rk4" (default) or "euler".
         virtual_target_gain: k1 of the virtual-target law s' = k1 s_e + v_t cos psi_e (1/s).
         leader_speed_mps: the mission's desired speed v_1^d (m/s).
+        kinematic, dynamic, heave: the vehicle models' parameters (REMUS-100-like defaults).
         current, channel: ocean current and acoustic channel configs (channel None = no channel).
         table_spacing_m: arc-length spacing of the path tables (m).
         backend: "auto" (the compiled Numba kernels when Numba is installed, else NumPy),
@@ -117,6 +118,9 @@ class SimConfig:
     virtual_target_gain: float = 0.5
     leader_speed_mps: float = 1.0
     start: StartConfig = field(default_factory=StartConfig)
+    kinematic: KinematicParams = field(default_factory=KinematicParams)
+    dynamic: DynamicParams = field(default_factory=DynamicParams)
+    heave: HeaveParams = field(default_factory=HeaveParams)
     current: CurrentConfig = field(default_factory=CurrentConfig)
     channel: ChannelConfig | None = None
     table_spacing_m: float = 0.05
@@ -142,8 +146,14 @@ class SimConfig:
         check_positive("virtual_target_gain", self.virtual_target_gain, "1/s")
         check_range("leader_speed_mps", self.leader_speed_mps, 0.0, 5.0, False, unit="m/s")
         check_range("table_spacing_m", self.table_spacing_m, 0.0, 5.0, False, unit="m")
-        if isinstance(self.start, Mapping):
-            object.__setattr__(self, "start", StartConfig(**self.start))
+        for name, cls in (("start", StartConfig), ("kinematic", KinematicParams),
+                          ("dynamic", DynamicParams), ("heave", HeaveParams)):  # fmt: skip
+            value = getattr(self, name)
+            if isinstance(value, Mapping):
+                try:
+                    object.__setattr__(self, name, cls(**value))
+                except TypeError as e:
+                    raise ValueError(f"{name}: {e}") from None
         if isinstance(self.current, Mapping):
             object.__setattr__(self, "current", CurrentConfig(**self.current))
         if isinstance(self.channel, Mapping):
@@ -175,10 +185,10 @@ class SimConfig:
         """Plain-data form (for YAML/JSON next to results); arrays become nested lists."""
 
         def plain(v: Any) -> Any:
+            if isinstance(v, PathTable):  # a table is saved as the samples that define it
+                return {"table": {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}}
             if dataclasses.is_dataclass(v) and not isinstance(v, type):
                 return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
-            if isinstance(v, PathTable):
-                return {"waypoints": np.stack([v.x, v.y, v.z], 1)[:: max(1, v.n_samples // 200)]}
             if isinstance(v, np.ndarray):
                 return v.tolist()
             if isinstance(v, (tuple, list)):
@@ -195,8 +205,22 @@ class SimConfig:
         if unknown:
             raise ValueError(f"unknown SimConfig keys {unknown}; accepted: {sorted(known)}")
         kw = dict(data)
-        if isinstance(kw.get("pipeline"), (list, tuple)):
-            kw["pipeline"] = np.asarray(kw["pipeline"], dtype=float)
+
+        def pipeline(spec: Any) -> Any:
+            if isinstance(spec, Mapping) and set(spec) == {"table"}:
+                t = dict(spec["table"])
+                arrays = {
+                    k: np.asarray(v, dtype=float) for k, v in t.items() if isinstance(v, list)
+                }
+                return PathTable(**(t | arrays))
+            if isinstance(spec, (list, tuple)):
+                return np.asarray(spec, dtype=float)
+            return spec
+
+        if "pipeline" in kw:
+            kw["pipeline"] = pipeline(kw["pipeline"])
+        if kw.get("pipelines") is not None:
+            kw["pipelines"] = tuple(pipeline(p) for p in kw["pipelines"])
         if isinstance(kw.get("start"), Mapping):
             start = dict(kw["start"])
             if start.get("positions_m") is not None:

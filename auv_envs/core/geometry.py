@@ -227,6 +227,12 @@ def table_from_waypoints(waypoints: np.ndarray, ds: float = DEFAULT_DS_M) -> Pat
     a, b = u[:-1, None], u[1:, None]
     uq = (a + b) / 2 + (b - a) / 2 * gx[None, :]
     speed = np.linalg.norm(d1(uq.ravel())[:, :2], axis=1).reshape(uq.shape)
+    if speed.min() < 1e-3 * np.median(speed):
+        where = float(np.interp(uq.ravel()[np.argmin(speed)], chord, np.arange(len(chord))))
+        raise ValueError(
+            "waypoints: the smoothed path reverses direction (a cusp) near waypoint "
+            f"{where:.1f}; a pipeline must not double back on itself"
+        )
     arc = np.concatenate([[0.0], np.cumsum(((b - a) / 2 * speed * gw).sum(axis=1))])
     length = float(arc[-1])
     n = max(2, int(round(length / ds)) + 1)
@@ -242,6 +248,12 @@ def table_from_waypoints(waypoints: np.ndarray, ds: float = DEFAULT_DS_M) -> Pat
         uq = uq - (s_of_uq - s) / np.linalg.norm(d1(uq)[:, :2], axis=1)
     p, dp, ddp = spline(uq), d1(uq), d2(uq)
     psi = np.unwrap(np.arctan2(dp[:, 1], dp[:, 0]))
+    if np.any(np.abs(np.diff(psi)) > 0.5):
+        k = int(np.argmax(np.abs(np.diff(psi))))
+        raise ValueError(
+            f"waypoints: the smoothed path turns by more than 0.5 rad within {ds:.3f} m at "
+            f"s = {k * ds:.1f} m (a cusp or kink); space the waypoints more evenly"
+        )
     curvature = (dp[:, 0] * ddp[:, 1] - dp[:, 1] * ddp[:, 0]) / np.hypot(dp[:, 0], dp[:, 1]) ** 3
     return PathTable(ds, p[:, 0], p[:, 1], p[:, 2], psi, curvature, s)
 

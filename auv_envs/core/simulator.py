@@ -39,7 +39,7 @@ from auv_envs.core.geometry import PathBank, PathTable, offset_table
 from auv_envs.core.integrators import get_integrator
 from auv_envs.core.pipelines import make_pipeline
 from auv_envs.core.random import BatchedRandom
-from auv_envs.core.vehicles import make_model
+from auv_envs.core.vehicles import VehicleModel, make_model
 
 
 @dataclass
@@ -95,7 +95,8 @@ class Simulator:
         self.config = config
         self.num_envs = int(num_envs)
         self.n_vehicles = config.n_vehicles
-        self.model = make_model(config.vehicle_model)
+        self._model = make_model(config.vehicle_model, config.kinematic, config.dynamic,
+                                 config.heave)  # fmt: skip
         self.pipelines, self.paths = build_paths(config)
         self.bank = PathBank(self.paths)
         self.pipeline_bank = PathBank(self.pipelines)
@@ -116,13 +117,28 @@ class Simulator:
         self.backend = resolve_backend(config.backend)
         if self.backend == "numba":
             self._tables = kernels.pack_tables(self.bank)
-            self._params = kernels.pack_params(self.model, config.virtual_target_gain)
-            self._code = kernels.model_code(self.model)
+            self.model = self._model  # packs the kernel's parameters
             self._integ = 0 if config.integrator == "euler" else 1
             parallel = E * V >= kernels.PARALLEL_THRESHOLD
             self._step_kernel = kernels.step_parallel if parallel else kernels.step_serial
             self._obs_kernel = kernels.observe_parallel if parallel else kernels.observe_serial
             self._obs_buffer = np.zeros((E, V, len(kernels.OBS_FIELDS)))
+
+    @property
+    def model(self) -> VehicleModel:
+        """The vehicle model (shared by all vehicles); assigning one re-packs the kernels."""
+        return self._model
+
+    @model.setter
+    def model(self, model: VehicleModel) -> None:
+        if not isinstance(model, VehicleModel) or model.name != self.config.vehicle_model:
+            raise ValueError(
+                f"model must be a {self.config.vehicle_model} VehicleModel (config.vehicle_model)"
+            )
+        self._model = model
+        if self.backend == "numba":
+            self._params = kernels.pack_params(model, self.config.virtual_target_gain)
+            self._code = kernels.model_code(model)
 
     # ------------------------------------------------------------------ reset
     def reset(self, seeds: np.ndarray | None = None, mask: np.ndarray | None = None) -> None:

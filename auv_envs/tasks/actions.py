@@ -39,14 +39,17 @@ def check_actions(actions: np.ndarray, shape: tuple[int, ...], names=None) -> np
     except (TypeError, ValueError):
         raise ValueError(f"actions must be numeric with shape {shape}, got {actions!r}") from None
     if a.shape != shape:
-        raise ValueError(f"actions must have shape {shape} (num_envs, n_agents, act_dim), got "
-                         f"{a.shape}")  # fmt: skip
+        raise ValueError(
+            f"actions must have shape {shape} (num_envs, n_agents, act_dim), got {a.shape}"
+        )
     finite = np.isfinite(a)
     if not finite.all():
         bad = np.argwhere(~finite)[0]
         who = f" (agent {names[bad[1]]!r})" if names is not None and len(bad) > 1 else ""
-        raise ValueError(f"actions contain non-finite values (NaN or inf){who}: index "
-                         f"{tuple(int(i) for i in bad)}")  # fmt: skip
+        raise ValueError(
+            f"actions contain non-finite values (NaN or inf){who}: index "
+            f"{tuple(int(i) for i in bad)}"
+        )
     return a
 
 
@@ -59,8 +62,9 @@ class ActionMap:
         learned_message: add a message component.
     """
 
-    def __init__(self, model: VehicleModel, transmit_gate: bool = False,
-                 learned_message: bool = False):  # fmt: skip
+    def __init__(
+        self, model: VehicleModel, transmit_gate: bool = False, learned_message: bool = False
+    ):
         self.command_dim = model.command_dim
         low = np.asarray(model.command_low, dtype=float)
         high = np.asarray(model.command_high, dtype=float)

@@ -80,7 +80,8 @@ def weights_from(cls: type, value: Any) -> PipelineRewardWeights:
     if isinstance(value, Mapping):
         unknown = sorted(set(value) - set(cls.term_names()))
         if unknown:
-            raise ValueError(f"unknown reward_weights keys {unknown}; accepted: "
-                             f"{list(cls.term_names())}")  # fmt: skip
+            raise ValueError(
+                f"unknown reward_weights keys {unknown}; accepted: {list(cls.term_names())}"
+            )
         return cls(**value)
     raise TypeError(f"reward_weights must be a dict or {cls.__name__}, got {type(value).__name__}")

@@ -8,11 +8,18 @@ from auv_envs.core.vehicles.params import DynamicParams, HeaveParams, KinematicP
 MODELS = {"kinematic": KinematicModel, "dynamic": DynamicModel}
 
 
-def make_model(name: str) -> VehicleModel:
-    """A vehicle model with default parameters by name ("kinematic" or "dynamic")."""
+def make_model(
+    name: str,
+    kinematic: KinematicParams | None = None,
+    dynamic: DynamicParams | None = None,
+    heave: HeaveParams | None = None,
+) -> VehicleModel:
+    """A vehicle model by name ("kinematic" or "dynamic"), with its parameters (None: defaults)."""
     if name not in MODELS:
         raise ValueError(f"vehicle_model must be one of {tuple(MODELS)}, got {name!r}")
-    return MODELS[name]()
+    if name == "kinematic":
+        return KinematicModel(kinematic, heave)
+    return DynamicModel(dynamic, heave)
 
 
 __all__ = [

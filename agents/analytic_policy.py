@@ -1,0 +1,202 @@
+"""The paper's analytic controllers as a policy over the environments' observations and actions.
+
+``policy = AnalyticPolicy(env, variant="paper" | "feedforward")``, ``policy.reset(seed=...)``,
+``actions = policy.act(observations)``:
+
+* Gymnasium env (``PipelineFollowing-v0``, ``FormationFollower-v0``): ``obs (obs_dim,)`` ->
+  ``action (act_dim,)``;
+* PettingZoo env (``formation_v0``, parallel or AEC): ``{agent: obs}`` -> ``{agent: action}``
+  (in AEC, pass ``{agent: env.observe(agent)}`` of the agents to act for);
+* a batched task (``auv_envs.tasks``, ``num_envs >= 1``): ``obs (num_envs, n_agents, obs_dim)``
+  -> ``actions (num_envs, n_agents, act_dim)``.
+
+What it uses: the observation (:mod:`auv_envs.tasks.observations`: its exact components give
+s_e, y_e, psi_e, u, v, r, c_c, s and, for followers, the received leader arc length s_1 with its
+age) and the mission plan (the pipeline, the offsets d and l0, the leader speed v_1^d, the
+gains, the vehicle model's limits and parameters, all from the env's options), never the
+simulator's state. Between receptions a follower predicts ``s_1 = s_1(t_rx) + v_1^d * age``
+(``age`` = time since reception); before its first reception it assumes it is in its slot
+(``s_1 = s + l0``, no speed adaptation). The commands come from
+:class:`agents.fleet_controller.FleetController` (dynamic level: through
+``DynamicModel.inner_loop``) and are mapped back to normalised actions by the inverse of the
+env's action map. The leader opens its transmit gate at every step (the paper's continuous
+broadcast, thinned by ``broadcast_period_s``), the followers keep theirs closed; in ``"learned"``
+message mode the leader sends its own s / arc_scale_m, which the followers decode as s_1.
+
+Actions are float64 (the action spaces are float32 Boxes; the envs accept both), so the
+reconstruction loses no precision.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.controllers import VARIANTS, CoordinationGains, PathFollowingGains
+from agents.fleet_controller import FleetController, FleetInputs
+from auv_envs.core.frenet import speed_and_sideslip
+from auv_envs.core.pipelines import make_pipeline
+from auv_envs.core.vehicles import make_model
+from auv_envs.tasks.observations import AGE_SCALE
+
+__all__ = ["AnalyticCore", "AnalyticPolicy"]
+
+
+class AnalyticCore:
+    """Batched observation -> action map of the analytic controllers for one task's layout.
+
+    Args:
+        options: the task's options (mission plan: pipeline, offsets, speed, model, k1).
+        layout: the task's :class:`~auv_envs.tasks.observations.ObservationLayout`.
+        action_map: the task's :class:`~auv_envs.tasks.actions.ActionMap`.
+        variant: ``"paper"`` or ``"feedforward"`` follower speed law.
+    """
+
+    def __init__(
+        self,
+        options,
+        layout,
+        action_map,
+        variant: str = "paper",
+        path_gains: PathFollowingGains | None = None,
+    ):
+        if variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+        cfg = options.sim
+        self.variant = variant
+        self.layout, self.action_map = layout, action_map
+        self.n_vehicles = cfg.n_vehicles
+        if cfg.n_vehicles > 1 and cfg.pipelines is not None:
+            raise ValueError(
+                "AnalyticPolicy needs the mission's pipeline: the formation must "
+                "use a single pipeline (not pipeline='random' / pipelines=[...])"
+            )
+        spec = cfg.pipeline if cfg.pipelines is None else cfg.pipelines[0]
+        pipeline = make_pipeline(spec, cfg.table_spacing_m)
+        self.d = np.asarray(cfg.lateral_offsets_m, dtype=float)
+        self.l0 = np.asarray(cfg.along_track_offsets_m, dtype=float)
+        self.leader_speed = cfg.leader_speed_mps
+        gains = path_gains or PathFollowingGains(k1=cfg.virtual_target_gain)
+        self.controller = FleetController(
+            pipeline,
+            self.d,
+            self.l0,
+            cfg.leader_speed_mps,
+            make_model(cfg.vehicle_model),
+            gains,
+            CoordinationGains(variant=variant),
+            virtual_target_gain=cfg.virtual_target_gain,
+        )
+        ix, sc = layout.index, layout.scale
+        self._cols = [ix[n] for n in ("s_e", "y_e", "psi_e", "u", "v", "r", "curvature", "s")]
+        self._scales = sc[self._cols]
+        self._msg = layout.shared_start if layout.shared and self.n_vehicles > 1 else None
+        # learned mode: the message is s / arc_scale; arc_length mode: sigma / arc_scale
+        self._msg_scale = layout.arc_scale_m
+        self._s_col = ix["s"]
+
+    def act(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
+        """``obs (E, K, obs_dim)`` of the vehicles ``agents`` (K indices; all when None) ->
+        normalised actions ``(E, K, act_dim)`` (float64)."""
+        obs = np.asarray(obs, dtype=np.float64)
+        E, K, D = obs.shape
+        V = self.n_vehicles
+        agents = np.arange(K) if agents is None else np.asarray(agents, dtype=np.intp)
+        if agents.shape != (K,) or D != self.layout.dim:
+            raise ValueError(
+                f"obs must be (num_envs, {agents.shape[0]}, {self.layout.dim}), got {obs.shape}"
+            )
+        x = obs.reshape(E * K, D)
+        phys = x[:, self._cols] * self._scales
+        s_e, y_e, psi_e, u, v, r, curv, s = phys.T
+        v_t, _ = speed_and_sideslip(u, v)
+        who = np.tile(agents, E)
+        if self._msg is not None:
+            value = x[:, self._msg] * self._msg_scale
+            age = x[:, self._msg + 1] * AGE_SCALE
+            never = x[:, self._msg + 2] > 0.5
+            leader_s = np.where(never, s + self.l0[who], value + self.leader_speed * age)
+        else:
+            leader_s = s
+
+        def rows(a: np.ndarray) -> np.ndarray:  # every vehicle row of batch entry b = agent b
+            return np.repeat(a[:, None], V, axis=1)
+
+        inp = FleetInputs(
+            rows(s_e),
+            rows(y_e),
+            rows(psi_e),
+            rows(v_t),
+            rows(curv),
+            rows(s),
+            leader_s,
+            np.repeat(np.stack([u, v, r], -1)[:, None, :], V, axis=1),
+        )
+        cmd, _ = self.controller.commands(inp)  # (E*K, V, C)
+        cmd = cmd[np.arange(E * K), who]
+        am = self.action_map
+        out = np.empty((E * K, am.dim))
+        out[:, : am.command_dim] = np.clip(am.to_normalised(cmd), -1.0, 1.0)
+        if am.gate_index is not None:
+            out[:, am.gate_index] = np.where(who == 0, 1.0, -1.0)
+        if am.message_index is not None:
+            out[:, am.message_index] = np.where(who == 0, x[:, self._s_col], 0.0)
+        return out.reshape(E, K, am.dim)
+
+
+def _task_of(env):
+    base = getattr(env, "unwrapped", env)
+    return base, getattr(base, "task", base)
+
+
+class AnalyticPolicy:
+    """The reference policy of the environments (see the module docstring).
+
+    Args:
+        env: a ``PipelineFollowing-v0`` / ``FormationFollower-v0`` Gymnasium env (wrapped or
+            not), a ``formation_v0`` env (parallel or AEC) or a task of ``auv_envs.tasks``.
+        variant: ``"paper"`` (the printed speed law) or ``"feedforward"``.
+    """
+
+    def __init__(self, env, variant: str = "paper"):
+        base, task = _task_of(env)
+        if not hasattr(task, "layout") or not hasattr(task, "options"):
+            raise TypeError(f"AnalyticPolicy needs an auv_envs environment or task, got {env!r}")
+        self.variant = variant
+        self._task = task
+        inner = getattr(task, "inner", task)  # FormationFollowerTask wraps the formation task
+        self.core = AnalyticCore(inner.options, inner.layout, inner.action_map, variant)
+        self._agents = np.asarray(getattr(task, "agent_indices", np.arange(task.n_agents)))
+        self._names = tuple(getattr(base, "possible_agents", ()))
+        self._index = {n: i for i, n in enumerate(self._names)}
+        import gymnasium
+
+        self._mode = (
+            "dict"
+            if self._names and not isinstance(base, gymnasium.Env)
+            else "single"
+            if isinstance(base, gymnasium.Env)
+            else "batch"
+        )
+        self.seed = None
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode (the policy is deterministic and stateless; ``seed`` is kept)."""
+        self.seed = seed
+
+    def act(self, observations):
+        """Actions for ``observations`` (array or dict, see the module docstring)."""
+        if self._mode == "dict":
+            if not isinstance(observations, dict):
+                raise TypeError("observations must be a dict {agent: obs} for a PettingZoo env")
+            unknown = sorted(set(observations) - set(self._index))
+            if unknown:
+                raise ValueError(f"unknown agent(s) {unknown}; possible: {list(self._names)}")
+            names = [n for n in self._names if n in observations]
+            obs = np.stack([np.asarray(observations[n], dtype=np.float64) for n in names])
+            acts = self.core.act(obs[None], np.array([self._index[n] for n in names]))[0]
+            return {n: acts[i] for i, n in enumerate(names)}
+        if self._mode == "single":
+            obs = np.asarray(observations, dtype=np.float64)
+            return self.core.act(obs[None, None], self._agents)[0, 0]
+        obs = np.asarray(observations, dtype=np.float64)
+        return self.core.act(obs, self._agents)

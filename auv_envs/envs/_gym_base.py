@@ -1,0 +1,69 @@
+"""Gymnasium adapter over a batched task with ``num_envs = 1`` (no physics, no reward logic)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from auv_envs.envs._common import (
+    RenderMixin,
+    check_render_mode,
+    check_seed,
+    draw_seed,
+    infos_per_agent,
+)
+
+
+class TaskEnv(RenderMixin, gym.Env):
+    """A single-agent Gymnasium env over ``task`` (its agent 0 of env 0)."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+
+    def __init__(self, task, render_mode: str | None = None):
+        self.render_mode = check_render_mode(render_mode)
+        self.task = task
+        self.options = task.options
+        self.task_agent_names = getattr(task, "inner", task).agent_names
+        self.observation_space = spaces.Box(task.obs_low, task.obs_high, dtype=np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(task.act_dim,), dtype=np.float32)
+        self.metadata = dict(
+            self.metadata,
+            render_fps=max(1, round(1.0 / task.dt_s)) if hasattr(task, "dt_s") else 10,
+        )
+        self._act_shape = (task.act_dim,)
+        self._names = task.agent_names
+        self._indices = (0,)
+        self._done = False
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Reset; ``seed`` goes to the simulator's stream, ``None`` draws the next seed from
+        ``self.np_random`` (deterministic after a seeded reset). ``options`` is unused."""
+        if seed is not None:
+            seed = check_seed(seed)
+        super().reset(seed=seed)
+        task_seed = seed if seed is not None else draw_seed(self.np_random)
+        obs, infos = self.task.reset(seeds=np.array([task_seed]))
+        self._done = False
+        self._render_reset()
+        if self.render_mode == "human":
+            self.render()
+        info = infos_per_agent(
+            infos, self.task.term_names, self.task.last_terms, self._names, self._indices
+        )[self._names[0]]
+        return obs[0, 0], info
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self._act_shape:
+            raise ValueError(f"action must have shape {self._act_shape}, got {a.shape}")
+        obs, rewards, terminated, truncated, infos = self.task.step(a[None, None])
+        info = infos_per_agent(
+            infos, self.task.term_names, self.task.last_terms, self._names, self._indices
+        )[self._names[0]]
+        self._render_track()
+        return obs[0, 0], float(rewards[0, 0]), bool(terminated[0]), bool(truncated[0]), info
+
+    def state(self) -> np.ndarray:
+        """Global state of the (whole) simulated fleet, see ``BaseTask.state``."""
+        return self.task.state()[0]

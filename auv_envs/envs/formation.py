@@ -1,0 +1,210 @@
+"""``formation_v0``: a leader and its followers inspect a pipeline in formation (PettingZoo).
+
+## Description
+
+The paper's scenario (Xiang et al., "Coordinated formation control of multiple AUVs for
+pipeline inspection", Section 5): three AUVs fly a triangle over a curved pipeline, the leader
+(``leader_0``, ``possible_agents[0]``) 5 m above it, the followers ``follower_1`` (d = -7 m, to
+the right) and ``follower_2`` (d = +7 m, left) l0 = 5 m behind. Each follows its own lane (the
+pipeline offset by d) with a virtual target; the followers coordinate their progress with the
+leader from what they hear over an acoustic channel: by default the leader broadcasts its
+along-path length s_1 every step (32-bit float32, range delay at 1500 m/s, budget 400 bit/s per
+agent). Logic: :class:`auv_envs.tasks.FormationTask` (this class is only the adapter).
+
+## Action Space
+
+Per agent ``Box(-1, 1, (n,), float32)``: motion components (kinematic ``[speed, yaw_rate]``
+onto ``[0, 2.5] m/s x [-15, 15] deg/s``; dynamic ``[tau_u, tau_v, tau_r]``), then the transmit
+gate (``transmit_gate=True``, the default: the agent broadcasts this step when > 0; with
+``transmit_gate=False`` there is no gate, the leader always broadcasts and the followers
+never), then the message value in [-1, 1] (``message_mode="learned"`` only). ``broadcast_period_s``
+thins the allowed transmissions (1.0: once a second, the "1 Hz broadcast"). Out-of-range actions
+are clipped; NaN/inf, wrong shapes, unknown or missing agents raise ``ValueError``.
+
+## Observation Space
+
+Per agent ``Box(low, high, (29,), float64)`` at the defaults (:mod:`auv_envs.tasks.observations`):
+
+| idx | name | scale | idx | name | scale |
+|-----|------|-------|-----|------|-------|
+| 0, 1 | s_e, y_e (m) | 16 m | 15 | target speed s' | 2 m/s |
+| 2, 3 | sin, cos psi_e | 1 | 16 | progress s / L | 1 |
+| 4 | psi_e (rad) | 4 rad | 17 | s (m) | arc_scale_m (512 m) |
+| 5 | depth error (m) | 4 m | 18, 19 | sin, cos psi_B | 1 |
+| 6, 7 | u, v (m/s) | 2 m/s | 20 | depth (m) | 16 m |
+| 8 | r (rad/s) | 0.25 rad/s | 21, 24 | msg from other agent k | arc_scale_m |
+| 9 | v_t - v_1^d | 2 m/s | 22, 25 | age of msg k (since reception) | 4 s |
+| 10 | curvature at target | 1/16 1/m | 23, 26 | never received from k | 1 |
+| 11-14 | curvature 5, 10, 20, 40 m ahead | 1/16 1/m | 27, 28 | lane d, l0 (m) | lane_scale_m |
+
+The other agents k are listed in ``possible_agents`` order, skipping the observer.
+
+## Rewards
+
+Per agent ``r = sum_k w_k term_k`` (:mod:`auv_envs.tasks.rewards`): cross_track, along_track,
+heading, depth, speed, control_effort, progress, formation ``-|Delta s|``, slot ``-distance to
+the formation slot`` (followers), bits ``-bits_sent / (budget dt)``. ``infos[agent]`` carries
+``cross_track_error``, ``along_track_error``, ``heading_error``, ``depth_error``, ``speed``,
+``distance_to_target``, ``bits_sent`` (SI), ``formation_error`` (Delta s, m) and
+``slot_distance`` (m) for the followers, ``lost``, ``reward`` and ``reward_terms``.
+
+## Starting State
+
+The paper's: positions (30, -30, 5), (20, -30, 0), (40, -30, 0) m, heading east, 0.1 m/s (no
+randomness: seeds matter only with ``start`` noise, a random current or a lossy channel). With
+other pipelines or fleets: the formation slots at 20 m along the pipeline.
+
+## Episode End
+
+For every agent at once: terminated when a vehicle is lost (farther than ``lost_distance_m`` =
+50 m from its virtual target) or the leader's target reaches the end of the pipeline; truncated
+after ``episode_length_s`` (300 s = 3000 steps of 0.1 s). Then ``agents`` is empty.
+
+## Arguments
+
+``formation_v0.parallel_env(pipeline="paper", n_followers=2, lateral_offsets_m=(0, -7, 7),
+altitudes_m=5.0, along_track_offsets_m=(0, 5, 5), vehicle_model="kinematic", dt_s=0.1,
+episode_length_s=300.0, channel={...}, message_mode="arc_length", transmit_gate=True,
+broadcast_period_s=None, current={...}, reward_weights={...}, render_mode=None, ...)``: see
+:mod:`auv_envs.tasks.options`. ``state()`` returns the global state (``state_space``).
+
+## Version History
+
+* v0: initial version.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+
+from auv_envs.envs._common import (
+    RenderMixin,
+    check_render_mode,
+    check_seed,
+    draw_seed,
+    infos_per_agent,
+)
+from auv_envs.tasks.formation import FormationTask
+from auv_envs.tasks.options import FormationOptions
+
+__all__ = ["FormationParallelEnv"]
+
+
+class FormationParallelEnv(RenderMixin, ParallelEnv):
+    """PettingZoo ParallelEnv of :class:`~auv_envs.tasks.FormationTask` (see module docstring)."""
+
+    metadata = {
+        "render_modes": ["human", "rgb_array"],
+        "name": "formation_v0",
+        "is_parallelizable": True,
+        "render_fps": 10,
+    }
+
+    def __init__(self, render_mode: str | None = None, options=None, **kwargs):
+        if options is None:
+            options = FormationOptions.from_kwargs(**kwargs)
+        elif kwargs:
+            raise TypeError(
+                f"pass either options= or keyword arguments, not both: {sorted(kwargs)}"
+            )
+        self.render_mode = check_render_mode(render_mode)
+        self.options = options
+        self.task = FormationTask(options, num_envs=1)
+        self.task_agent_names = self.task.agent_names
+        self.possible_agents = list(self.task.agent_names)
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        obs_space = spaces.Box(self.task.obs_low, self.task.obs_high, dtype=np.float64)
+        self._obs_spaces = {
+            a: obs_space
+            if i == 0
+            else spaces.Box(self.task.obs_low, self.task.obs_high, dtype=np.float64)
+            for i, a in enumerate(self.possible_agents)
+        }
+        self._act_spaces = {
+            a: spaces.Box(-1.0, 1.0, shape=(self.task.act_dim,), dtype=np.float32)
+            for a in self.possible_agents
+        }
+        self.state_space = spaces.Box(self.task.state_low, self.task.state_high, dtype=np.float64)
+        self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / options.sim.dt_s)))
+        self._np_random, _ = seeding.np_random()
+        self._actions = np.zeros((1, len(self.possible_agents), self.task.act_dim))
+        self._act_shape = (self.task.act_dim,)
+        self._all = tuple(range(len(self.possible_agents)))
+
+    # ------------------------------------------------------------------ spaces
+    def observation_space(self, agent: str) -> spaces.Box:
+        try:
+            return self._obs_spaces[agent]
+        except KeyError:
+            raise ValueError(f"unknown agent {agent!r}; possible: {self.possible_agents}") from None
+
+    def action_space(self, agent: str) -> spaces.Box:
+        try:
+            return self._act_spaces[agent]
+        except KeyError:
+            raise ValueError(f"unknown agent {agent!r}; possible: {self.possible_agents}") from None
+
+    # ------------------------------------------------------------------ api
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        """Reset; ``seed`` goes to the simulator's stream, ``None`` draws the next seed from the
+        env's generator (deterministic after a seeded reset). ``options`` is unused."""
+        if seed is not None:
+            seed = check_seed(seed)
+            self._np_random, _ = seeding.np_random(seed)
+        task_seed = seed if seed is not None else draw_seed(self._np_random)
+        obs, infos = self.task.reset(seeds=np.array([task_seed]))
+        self.agents = list(self.possible_agents)
+        self._render_reset()
+        if self.render_mode == "human":
+            self.render()
+        names = self.possible_agents
+        return (
+            {a: obs[0, i] for i, a in enumerate(names)},
+            infos_per_agent(infos, self.task.term_names, self.task.last_terms, names, self._all),
+        )
+
+    def step(self, actions: dict):
+        if not self.agents:
+            raise RuntimeError("step() called on a finished episode (no live agents): call reset()")
+        if not isinstance(actions, dict):
+            raise TypeError(
+                f"actions must be a dict {{agent: action}}, got {type(actions).__name__}"
+            )
+        if len(actions) != len(self.agents) or actions.keys() != self._index.keys():
+            unknown = sorted(set(actions) - set(self._index))
+            missing = sorted(set(self.agents) - set(actions))
+            raise ValueError(
+                f"actions must hold one entry per live agent {self.agents}; "
+                f"unknown: {unknown}, missing: {missing}"
+            )
+        buf = self._actions
+        for a, i in self._index.items():
+            act = np.asarray(actions[a], dtype=np.float64)
+            if act.shape != self._act_shape:
+                raise ValueError(
+                    f"action of {a!r} must have shape {self._act_shape}, got {act.shape}"
+                )
+            buf[0, i] = act
+        obs, rewards, terminated, truncated, infos = self.task.step(buf)
+        names = self.possible_agents
+        r = rewards[0].tolist()
+        term, trunc = bool(terminated[0]), bool(truncated[0])
+        out = (
+            {a: obs[0, i] for i, a in enumerate(names)},
+            dict(zip(names, r, strict=True)),
+            dict.fromkeys(names, term),
+            dict.fromkeys(names, trunc),
+            infos_per_agent(infos, self.task.term_names, self.task.last_terms, names, self._all),
+        )
+        if term or trunc:
+            self.agents = []
+        self._render_track()
+        return out
+
+    def state(self) -> np.ndarray:
+        """Global state (all vehicles' states and errors), see ``BaseTask.state``."""
+        return self.task.state()[0]

@@ -1,0 +1,90 @@
+"""``auv_envs/PipelineFollowing-v0``: one AUV follows a pipeline at a given altitude and speed.
+
+## Description
+
+An autonomous underwater vehicle must fly along a pipeline lying on the seabed, ``altitude``
+metres above it, at the mission speed ``v_1^d`` (1 m/s), as the leader of the paper's formation
+does (Xiang et al., "Coordinated formation control of multiple AUVs for pipeline inspection").
+A virtual target moves along the pipeline with ``s' = k1 s_e + v_t cos psi_e``; the errors are
+measured in its Serret-Frenet frame. Depth is held by an altitude autopilot; the agent steers in
+the horizontal plane. Physics: :class:`auv_envs.core.simulator.Simulator` (RK4, dt = 0.1 s).
+Logic: :class:`auv_envs.tasks.PipelineFollowingTask` (this class is only the adapter).
+
+## Action Space
+
+``Box(-1, 1, (2,), float32)`` at the kinematic level: ``[speed, yaw_rate]`` mapped onto
+``[0, 2.5] m/s`` and ``[-15, 15] deg/s``; ``Box(-1, 1, (3,), float32)`` at the dynamic level
+(``vehicle_model="dynamic"``): ``[tau_u, tau_v, tau_r]`` mapped onto ``+-14 N, +-14 N, +-5 N m``
+(:mod:`auv_envs.tasks.actions`). Finite actions outside [-1, 1] are clipped; NaN/inf or a wrong
+shape raise ``ValueError``.
+
+## Observation Space
+
+``Box(low, high, (21,), float64)``, every component ``physical / scale`` clipped to its bound
+(full table with the exact components: :mod:`auv_envs.tasks.observations`):
+
+| idx | name | scale | | idx | name | scale |
+|-----|------|-------|-|-----|------|-------|
+| 0 | s_e (m) | 16 m | | 11-14 | curvature 5, 10, 20, 40 m ahead | 1/16 1/m |
+| 1 | y_e (m) | 16 m | | 15 | target speed s' | 2 m/s |
+| 2, 3 | sin, cos psi_e | 1 | | 16 | progress s / L | 1 |
+| 4 | psi_e (rad) | 4 rad | | 17 | s (m) | arc_scale_m |
+| 5 | depth error (m) | 4 m | | 18, 19 | sin, cos psi_B | 1 |
+| 6, 7 | u, v (m/s) | 2 m/s | | 20 | depth z (m) | 16 m |
+| 8 | r (rad/s) | 0.25 rad/s | | | | |
+| 9 | v_t - v_1^d (m/s) | 2 m/s | | | | |
+| 10 | curvature at the target (1/m) | 1/16 1/m | | | | |
+
+## Rewards
+
+``r = sum_k w_k term_k`` with the terms (``info["reward_terms"]``) cross_track ``-|y_e|``,
+along_track ``-|s_e|``, heading ``cos psi_e - 1``, depth ``-|z - z_ref|``, speed
+``-|v_t - v_1^d|``, control_effort ``-mean(a^2)``, progress ``delta s / (v_1^d dt)``; weights
+:class:`auv_envs.tasks.PipelineRewardWeights` (``reward_weights={...}``).
+
+## Starting State
+
+Near the pipeline point at arc length 20 m: uniform noise +-5 m in x and y, heading along the
+pipeline +-0.5 rad, speed 0.5 +- 0.3 m/s, at the surface (depth 0) above a 10 m deep pipeline.
+
+## Episode End
+
+Terminated when the vehicle is lost (``hypot(s_e, y_e) > lost_distance_m`` = 50 m) or its
+virtual target reaches the end of the pipeline; truncated after ``episode_length_s`` (200 s).
+
+## Arguments
+
+``gymnasium.make("auv_envs/PipelineFollowing-v0", pipeline="s_curve", vehicle_model=
+"kinematic", dt_s=0.1, episode_length_s=200.0, current={...}, start={...} | position_noise_m=5,
+heading_noise_rad=0.5, speed_noise_mps=0.3, randomize_start=True, reward_weights={...},
+render_mode=None, ...)``: see :mod:`auv_envs.tasks.options`. ``pipeline`` is a built-in name,
+``"random"`` (drawn per episode), or (N, 2) / (N, 3) waypoints. Unknown keywords raise TypeError.
+
+``info`` (SI units): cross_track_error, along_track_error, heading_error, depth_error, speed,
+distance_to_target, bits_sent (0), lost, reward, reward_terms.
+
+## Version History
+
+* v0: initial version.
+"""
+
+from __future__ import annotations
+
+from auv_envs.envs._gym_base import TaskEnv
+from auv_envs.tasks.options import PipelineFollowingOptions
+from auv_envs.tasks.pipeline_following import PipelineFollowingTask
+
+__all__ = ["PipelineFollowingEnv"]
+
+
+class PipelineFollowingEnv(TaskEnv):
+    """Gymnasium env of :class:`~auv_envs.tasks.PipelineFollowingTask` (see module docstring)."""
+
+    def __init__(self, render_mode: str | None = None, options=None, **kwargs):
+        if options is None:
+            options = PipelineFollowingOptions.from_kwargs(**kwargs)
+        elif kwargs:
+            raise TypeError(
+                f"pass either options= or keyword arguments, not both: {sorted(kwargs)}"
+            )
+        super().__init__(PipelineFollowingTask(options, num_envs=1), render_mode)

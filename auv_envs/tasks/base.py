@@ -1,0 +1,296 @@
+"""Batched task machinery shared by the single-vehicle and the formation tasks.
+
+A task owns a :class:`~auv_envs.core.simulator.Simulator` over ``num_envs`` environments and turns
+it into an RL problem with no RL library and no Python loop over environments:
+
+* ``reset(seeds (n,), mask (num_envs,))`` resets the masked envs (all when None) with one seed
+  each (``Simulator.reset``: per-env counter-based streams, so a batch equals N single envs bit
+  for bit) and returns ``(obs, infos)`` for the whole batch;
+* ``step(actions (num_envs, n_agents, act_dim))`` returns ``obs (num_envs, n_agents, obs_dim)``,
+  ``rewards (num_envs, n_agents)``, ``terminated (num_envs,)``, ``truncated (num_envs,)`` and
+  ``infos``: a dict of ``(num_envs, n_agents)`` arrays (SI units) plus ``infos["reward_terms"]``,
+  a dict of ``(num_envs, n_agents)`` arrays of the unweighted terms.
+
+Episode end (the whole fleet together): **terminated** when a vehicle is lost (horizontal distance
+to its virtual target ``hypot(s_e, y_e) > lost_distance_m``) or the leader's virtual target has
+reached the end of its path; **truncated** after ``episode_length_s`` (``max_steps`` steps).
+The task does not auto-reset; stepping a finished env continues its simulation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from auv_envs.core import state as st
+from auv_envs.core.simulator import Simulator
+from auv_envs.tasks.actions import ActionMap, check_actions
+from auv_envs.tasks.observations import (
+    DEPTH_ERR_SCALE,
+    DEPTH_SCALE,
+    ERR_SCALE,
+    PSI_SCALE,
+    SPEED_SCALE,
+    YAW_RATE_SCALE,
+    ObservationLayout,
+)
+
+__all__ = ["BaseTask", "STATE_VEHICLE_NAMES"]
+
+#: per-vehicle components of the global state (see :meth:`BaseTask.state`)
+STATE_VEHICLE_NAMES = (
+    "x",
+    "y",
+    "z",
+    "sin_psi",
+    "cos_psi",
+    "u",
+    "v",
+    "r",
+    "w",
+    "s",
+    "s_e",
+    "y_e",
+    "psi_e",
+    "depth_error",
+    "formation_error",
+)
+
+#: info keys of every agent, SI units (the followers also get formation_error / slot_distance)
+INFO_KEYS = (
+    "cross_track_error",
+    "along_track_error",
+    "heading_error",
+    "depth_error",
+    "speed",
+    "distance_to_target",
+    "bits_sent",
+)
+
+
+class BaseTask:
+    """Common part of the tasks (see the module docstring); subclasses set the specifics."""
+
+    shared_observation = False
+    agent_prefixes = ("leader",)
+
+    def __init__(
+        self, options, num_envs: int = 1, transmit_gate: bool = False, learned_message: bool = False
+    ):
+        self.options = options
+        self.sim = Simulator(options.sim, num_envs)
+        self.num_envs = self.sim.num_envs
+        self.n_agents = self.sim.n_vehicles
+        V = self.n_agents
+        self.agent_names = ("leader_0",) + tuple(f"follower_{i}" for i in range(1, V))
+        self.layout = ObservationLayout(
+            self.sim,
+            options.lost_distance_m,
+            options.curvature_preview_m,
+            self.shared_observation,
+            learned_message,
+        )
+        self.action_map = ActionMap(self.sim.model, transmit_gate, learned_message)
+        self.obs_dim, self.act_dim = self.layout.dim, self.action_map.dim
+        self.term_names = options.reward_weights.term_names()
+        self.weights = options.reward_weights.vector()
+        self.max_steps = options.max_steps
+        self.lost_distance_m = float(options.lost_distance_m)
+        self.dt_s = options.sim.dt_s
+        self._action_shape = (self.num_envs, V, self.act_dim)
+        self.leader_speed = options.sim.leader_speed_mps
+        self._d = self.sim.lateral_offsets
+        self._l0 = self.sim.along_track_offsets
+        self._progress_scale = 1.0 / (self.leader_speed * self.dt_s)
+        n_state = V * len(STATE_VEHICLE_NAMES) + 3
+        self.state_dim = n_state
+        L = self.layout.arc_scale_m
+        eb = self.layout.high[self.layout.index["s_e"]]
+        per_vehicle_scale = [
+            L,
+            L,
+            DEPTH_SCALE,
+            1,
+            1,
+            SPEED_SCALE,
+            SPEED_SCALE,
+            YAW_RATE_SCALE,
+            1.0,
+            L,
+            ERR_SCALE,
+            ERR_SCALE,
+            PSI_SCALE,
+            DEPTH_ERR_SCALE,
+            ERR_SCALE,
+        ]
+        per_vehicle_bound = [4, 4, 8, 1, 1, 4, 4, 8, 8, 1, eb, eb, 1, 8, 2 * L / ERR_SCALE]
+        self._state_scale = np.array(per_vehicle_scale * V + [self.max_steps * self.dt_s, 1, 1])
+        self.state_high = np.array(per_vehicle_bound * V + [1.0, 4.0, 4.0], dtype=float)
+        self.state_low = -self.state_high
+        self.state_low[-3] = 0.0
+        self._origin = np.array([self.sim.pipelines[0].x[0], self.sim.pipelines[0].y[0]])
+        self.last_delta_s = np.zeros((self.num_envs, V))
+        self.last_slot_xyz = np.full((self.num_envs, V, 3), np.nan)
+
+    # ------------------------------------------------------------------ spaces
+    @property
+    def obs_low(self) -> np.ndarray:
+        return self.layout.low
+
+    @property
+    def obs_high(self) -> np.ndarray:
+        return self.layout.high
+
+    # ------------------------------------------------------------------ api
+    def reset(self, seeds: np.ndarray | None = None, mask: np.ndarray | None = None):
+        """Reset the envs of ``mask`` (all when None) with ``seeds`` (one per masked env)."""
+        if seeds is not None:
+            seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
+        self.sim.reset(seeds=seeds, mask=mask)
+        self._on_reset(mask)
+        obs = self.layout.build(self.sim)
+        zeros = np.zeros((self.num_envs, self.n_agents))
+        _, infos = self._rewards(zeros, None, np.zeros(self._action_shape))
+        return obs, infos
+
+    def step(self, actions: np.ndarray):
+        """Advance every env by ``dt_s`` under normalised ``actions`` (see the module docstring)."""
+        a = check_actions(actions, self._action_shape, self.agent_names)
+        a = np.clip(a, -1.0, 1.0)
+        command = self.action_map.to_command(a)
+        transmit, message = self._transmit(a)
+        s_prev = self.sim.state[..., st.S].copy()
+        self.sim.step(command, transmit, message)
+        obs = self.layout.build(self.sim)
+        rewards, infos = self._rewards(None, s_prev, a)
+        terminated, truncated = self._done(infos)
+        return obs, rewards, terminated, truncated, infos
+
+    def state(self) -> np.ndarray:
+        """Global state ``(num_envs, state_dim)`` for centralised critics.
+
+        For every vehicle (leader first) :data:`STATE_VEHICLE_NAMES`: x, y relative to the
+        pipeline's first point / ``arc_scale_m``, z / 16 m, sin/cos psi, u, v / 2 m/s, r / 0.25
+        rad/s, w / 1 m/s, s / ``arc_scale_m``, s_e, y_e / 16 m, psi_e / 4 rad, depth error / 4 m,
+        Delta s / 16 m (0 for the leader); then t / episode length and the current's (east,
+        north) velocity / 1 m/s. Clipped to ``state_low``/``state_high``.
+        """
+        y = self.sim.state
+        o = self.sim.observables()
+        E, V = self.num_envs, self.n_agents
+        per = np.stack(
+            [
+                y[..., st.X] - self._origin[0],
+                y[..., st.Y] - self._origin[1],
+                y[..., st.Z],
+                np.sin(y[..., st.PSI]),
+                np.cos(y[..., st.PSI]),
+                y[..., st.U],
+                y[..., st.V],
+                y[..., st.R],
+                y[..., st.W],
+                y[..., st.S],
+                o.s_e,
+                o.y_e,
+                o.psi_e,
+                o.depth_error,
+                self.last_delta_s,
+            ],
+            axis=-1,
+        ).reshape(E, V * len(STATE_VEHICLE_NAMES))
+        env = np.concatenate([self.sim.time_s[:, None], self.sim.current.velocity()], axis=1)
+        out = np.concatenate([per, env], axis=1) / self._state_scale
+        return np.clip(out, self.state_low, self.state_high, out=out)
+
+    # ------------------------------------------------------------------ pieces
+    def _on_reset(self, mask) -> None:
+        return None
+
+    def _transmit(self, a: np.ndarray):
+        return None, None
+
+    def _formation(self, o) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Delta s, slot distance, slot xyz) per vehicle; zeros / NaN for the leader."""
+        E, V = self.num_envs, self.n_agents
+        return np.zeros((E, V)), np.zeros((E, V)), self.last_slot_xyz
+
+    def _rewards(self, zeros, s_prev, a):
+        sim, o = self.sim, self.sim.observables()
+        y = sim.state
+        E, V = self.num_envs, self.n_agents
+        v_lane = self.leader_speed / (1.0 + self._d * o.curvature)
+        delta_s, slot_dist, slot_xyz = self._formation(o)
+        self.last_delta_s, self.last_slot_xyz = delta_s, slot_xyz
+        if s_prev is None:
+            progress = zeros
+        else:
+            progress = (y[..., st.S] - s_prev) * self._progress_scale
+        motion = a[..., : self.action_map.command_dim]
+        bits = sim.channel.bits_sent if sim.channel is not None else np.zeros((E, V))
+        terms = {
+            "cross_track": -np.abs(o.y_e),
+            "along_track": -np.abs(o.s_e),
+            "heading": np.cos(o.psi_e) - 1.0,
+            "depth": -np.abs(o.depth_error),
+            "speed": -np.abs(o.v_t - v_lane),
+            "control_effort": -np.mean(motion * motion, axis=-1),
+            "progress": progress,
+        }
+        if "formation" in self.term_names:
+            terms["formation"] = -np.abs(delta_s)
+            terms["slot"] = -slot_dist
+            terms["bits"] = -bits / (sim.channel.config.bandwidth_bps * self.dt_s)
+        stacked = np.stack([terms[n] for n in self.term_names], axis=-1)
+        rewards = stacked @ self.weights
+        infos = {
+            "cross_track_error": o.y_e,
+            "along_track_error": o.s_e,
+            "heading_error": o.psi_e,
+            "depth_error": o.depth_error,
+            "speed": o.v_t,
+            "distance_to_target": np.hypot(o.s_e, o.y_e),
+            "bits_sent": bits,
+            "formation_error": delta_s,
+            "slot_distance": slot_dist,
+            "reward": rewards,
+            "reward_terms": terms,
+        }
+        self.last_terms = stacked  # (E, V, n_terms) in term_names order
+        return rewards, infos
+
+    def _done(self, infos) -> tuple[np.ndarray, np.ndarray]:
+        lost = infos["distance_to_target"] > self.lost_distance_m
+        end = self.sim.state[:, 0, st.S] >= self.sim.bank.lengths[self.sim.path_index[:, 0]]
+        terminated = lost.any(axis=1) | end
+        truncated = self.sim.step_count >= self.max_steps
+        infos["lost"] = lost
+        infos["reached_end"] = end
+        return terminated, truncated
+
+    # ------------------------------------------------------------------ rendering data
+    def render_data(self, env_index: int = 0) -> dict:
+        """What a top-view frame of env ``env_index`` shows (positions, links, slots, status)."""
+        sim, e = self.sim, env_index
+        o = sim.observables()
+        V = self.n_agents
+        links = None
+        if sim.channel is not None and V > 1:
+            age_rx = sim.time_s[e] - sim.channel.last_rx_time_s[e]
+            links = np.clip(1.0 - age_rx / 1.0, 0.0, 1.0)
+            np.fill_diagonal(links, 0.0)
+        status = {
+            "t [s]": float(sim.time_s[e]),
+            "max |y_e| [m]": float(np.abs(o.y_e[e]).max()),
+            "max |s_e| [m]": float(np.abs(o.s_e[e]).max()),
+        }
+        if V > 1:
+            status["max |ds| [m]"] = float(np.abs(self.last_delta_s[e, 1:]).max())
+        if sim.channel is not None:
+            status["bits sent"] = int(sim.channel.bits_sent_total[e].sum())
+        slots = self.last_slot_xyz[e, :, :2] if V > 1 else None
+        return {
+            "positions": sim.state[e, :, : st.Z + 1],
+            "headings": sim.state[e, :, st.PSI],
+            "links": links,
+            "status": status,
+            "slots": slots,
+        }

@@ -1,0 +1,251 @@
+"""Flat, normalised observations, batched ``(num_envs, n_agents, obs_dim)`` float64.
+
+Each component is ``physical / scale``, clipped to ``[-bound, bound]`` (``[low, high]`` below),
+which are exactly the observation ``Box``'s bounds. Scales marked *exact* are powers of two, and
+their bounds lie beyond the component's physical range during an episode, so ``physical =
+obs * scale`` recovers the simulator's float64 value bit for bit: a policy can rebuild its
+controller inputs from the observation alone (``agents.AnalyticPolicy`` does).
+
+Own part (every agent; ``L`` = ``arc_scale_m``, the smallest power of two >= the longest path,
+512 m for the paper's pipeline; ``B = 2 lost_distance_m / 16``):
+
+===  ========================  ===================================  ==========  ==========  =====
+idx  name                      physical quantity (SI)               scale       bound       exact
+===  ========================  ===================================  ==========  ==========  =====
+0    ``s_e``                   along-track error to the target (m)  16 m        +-B         yes
+1    ``y_e``                   cross-track error, + left (m)        16 m        +-B         yes
+2    ``sin_psi_e``             sin of the course error              1           +-1
+3    ``cos_psi_e``             cos of the course error              1           +-1
+4    ``psi_e``                 course error psi_W - psi_F (rad)     4 rad       +-1         yes
+5    ``depth_error``           z - z_ref, + too deep (m)            4 m         +-8
+6    ``u``                     surge speed through the water (m/s)  2 m/s       +-4         yes
+7    ``v``                     sway speed (m/s)                     2 m/s       +-4         yes
+8    ``r``                     yaw rate (rad/s)                     0.25 rad/s  +-8         yes
+9    ``speed_error``           v_t - v_1^d (m/s)                    2 m/s       +-4
+10   ``curvature``             c_c at the virtual target (1/m)      1/16 1/m    +-16        yes
+11+  ``curvature_ahead_<d>m``  c_c at s + d, d in preview (1/m)     1/16 1/m    +-16
+.    ``target_speed``          virtual-target speed s' (m/s)        2 m/s       +-8
+.    ``progress``              s / (length of the own path)         1           +-1
+.    ``s``                     own virtual-target arc length (m)    L           +-1         yes
+.    ``sin_psi``, ``cos_psi``  heading psi_B                        1           +-1
+.    ``depth``                 depth z, + down (m)                  16 m        +-8
+===  ========================  ===================================  ==========  ==========  =====
+
+Shared part (formation only), appended in this order:
+
+* for every *other* agent ``j`` (in ``possible_agents`` order, skipping itself), three values:
+  ``msg_<j>``: the latest value received from ``j``, as in the message (``"arc_length"`` mode:
+  its generalised along-path length / ``L``; ``"learned"`` mode: the value in [-1, 1]), exact,
+  bound +-1, 0 if never received; ``age_<j>``: time since its reception (s) / 4 s, bound
+  [0, 16] (exact below 64 s), 16 if never; ``never_<j>``: 1 if nothing was ever received from
+  ``j`` since the reset, else 0;
+* ``lane_d``, ``lane_l0``: the agent's own lateral offset d (m, + left) and along-track offset
+  l0 (m, + behind) / ``lane_scale_m`` (smallest power of two >= the largest |offset|, 8 m at the
+  defaults), bound +-1, exact: constants of the mission so that a follower can compute
+  Delta s = g_n(s_1 - l0) - s with ``s`` of the own part.
+
+``v_t`` (signed total speed) is not listed: it is ``sign(u) hypot(u, v)`` of the exact u, v.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from auv_envs.core import state as st
+from auv_envs.core.frenet import wrap_angle  # noqa: F401  (re-exported for policies)
+from auv_envs.core.simulator import Simulator
+
+__all__ = ["ObservationLayout", "PathSampler", "power_of_two_at_least"]
+
+ERR_SCALE = 16.0
+PSI_SCALE = 4.0
+DEPTH_ERR_SCALE = 4.0
+SPEED_SCALE = 2.0
+YAW_RATE_SCALE = 0.25
+CURV_SCALE = 1.0 / 16.0
+DEPTH_SCALE = 16.0
+AGE_SCALE = 4.0
+AGE_BOUND = 16.0
+
+
+class PathSampler:
+    """Cheap linear look-up of ``(x, y, z, psi, c_c)`` in a ``PathBank`` (one gather per call).
+
+    ``psi`` and ``c_c`` equal ``PathBank.lookup`` (both are linear in the table there); x, y are
+    linear instead of cubic Hermite (error below ``ds^2 c / 8``, 1e-5 m at ds = 5 cm): enough
+    for previews, rewards and formation slots, never used for the dynamics. Beyond the ends the
+    path continues straight with zero curvature, as in ``lookup``. Reads the bank's sampled
+    tables (``PathBank._x`` ...).
+    """
+
+    def __init__(self, bank):
+        self.table = np.stack([bank._x, bank._y, bank._z, bank._psi, bank._c], axis=-1)
+        self.lengths, self.ds, self.kmax = bank.lengths, bank.ds, bank.kmax
+        self.n_samples = bank.n_samples
+
+    def at(self, path_index: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``(..., 5)`` = x, y, z, psi, c_c at arc lengths ``s`` of paths ``path_index``."""
+        length = self.lengths[path_index]
+        sc = np.minimum(np.maximum(s, 0.0), length)
+        u = sc / self.ds[path_index]
+        k = np.minimum(u.astype(np.intp), self.n_samples[path_index] - 2)
+        i0 = path_index * self.kmax + k
+        a = self.table[i0]
+        out = a + (u - k)[..., None] * (self.table[i0 + 1] - a)
+        extra = s - sc
+        if extra.any():
+            psi = out[..., 3]
+            out[..., 0] += extra * np.cos(psi)
+            out[..., 1] += extra * np.sin(psi)
+            out[..., 4] = np.where(extra != 0.0, 0.0, out[..., 4])
+        return out
+
+
+def power_of_two_at_least(x: float) -> float:
+    """Smallest power of two >= max(x, 1)."""
+    return float(2.0 ** math.ceil(math.log2(max(float(x), 1.0))))
+
+
+class ObservationLayout:
+    """Names, scales, bounds and builder of the observation of one task.
+
+    Args:
+        sim: the task's simulator (for the path bank; read-only).
+        lost_distance_m: the task's lost distance (sets the error bound).
+        preview_m: arc lengths ahead of the target for the curvature preview (m).
+        shared: append the formation's shared part.
+        learned_message: the message values are raw action values (no arc-length scaling).
+    """
+
+    def __init__(
+        self,
+        sim: Simulator,
+        lost_distance_m: float,
+        preview_m: tuple[float, ...],
+        shared: bool,
+        learned_message: bool = False,
+    ):
+        cfg = sim.config
+        V = sim.n_vehicles
+        self.n_agents = V
+        self.leader_speed = cfg.leader_speed_mps
+        lengths = np.concatenate([sim.bank.lengths, sim.pipeline_bank.lengths])
+        self.arc_scale_m = power_of_two_at_least(lengths.max())
+        offs = np.abs(np.concatenate([sim.lateral_offsets, sim.along_track_offsets]))
+        self.lane_scale_m = power_of_two_at_least(offs.max())
+        self.preview_m = np.asarray(preview_m, dtype=float)
+        self._paths = PathSampler(sim.bank)
+        eb = 2.0 * lost_distance_m / ERR_SCALE
+        own = (
+            [
+                ("s_e", ERR_SCALE, eb),
+                ("y_e", ERR_SCALE, eb),
+                ("sin_psi_e", 1.0, 1.0),
+                ("cos_psi_e", 1.0, 1.0),
+                ("psi_e", PSI_SCALE, 1.0),
+                ("depth_error", DEPTH_ERR_SCALE, 8.0),
+                ("u", SPEED_SCALE, 4.0),
+                ("v", SPEED_SCALE, 4.0),
+                ("r", YAW_RATE_SCALE, 8.0),
+                ("speed_error", SPEED_SCALE, 4.0),
+                ("curvature", CURV_SCALE, 16.0),
+            ]
+            + [(f"curvature_ahead_{p:g}m", CURV_SCALE, 16.0) for p in preview_m]
+            + [
+                ("target_speed", SPEED_SCALE, 8.0),
+                ("progress", 1.0, 1.0),
+                ("s", self.arc_scale_m, 1.0),
+                ("sin_psi", 1.0, 1.0),
+                ("cos_psi", 1.0, 1.0),
+                ("depth", DEPTH_SCALE, 8.0),
+            ]
+        )
+        self.own_dim = len(own)
+        names = [n for n, _, _ in own]
+        scales = [s for _, s, _ in own]
+        low = [-b for _, _, b in own]
+        high = [b for _, _, b in own]
+        self.shared = bool(shared)
+        self.learned_message = bool(learned_message)
+        self.message_scale = 1.0 if learned_message else self.arc_scale_m
+        # per receiver i, the other agents j != i in order
+        others = np.array([[j for j in range(V) if j != i] for i in range(V)], dtype=np.intp)
+        self.others = others.reshape(V, V - 1)
+        self._snd = self.others  # (V, V-1) sender index
+        self._rcv = np.repeat(np.arange(V)[:, None], V - 1, axis=1)
+        self.shared_start = len(names)
+        self.msg_index = np.zeros((V, max(V - 1, 0)), dtype=np.intp)
+        if shared:
+            for k in range(V - 1):
+                names += [f"msg_{k}", f"age_{k}", f"never_{k}"]
+                scales += [self.message_scale, AGE_SCALE, 1.0]
+                low += [-1.0, 0.0, 0.0]
+                high += [1.0, AGE_BOUND, 1.0]
+            names += ["lane_d", "lane_l0"]
+            scales += [self.lane_scale_m] * 2
+            low += [-1.0, -1.0]
+            high += [1.0, 1.0]
+            lane = np.stack([sim.lateral_offsets, sim.along_track_offsets], -1)
+            self._lane = lane / self.lane_scale_m  # (V, 2)
+        self.names = tuple(names)
+        self.index = {n: i for i, n in enumerate(names)}
+        self.dim = len(names)
+        self.scale = np.array(scales)
+        self.low = np.array(low)
+        self.high = np.array(high)
+        self._inv_own = 1.0 / self.scale[: self.own_dim]
+        self._low_own, self._high_own = self.low[: self.own_dim], self.high[: self.own_dim]
+
+    def message_slot(self, receiver: int, sender: int) -> int:
+        """Observation index of ``msg_k`` holding what ``receiver`` got from ``sender``."""
+        k = int(np.flatnonzero(self.others[receiver] == sender)[0])
+        return self.shared_start + 3 * k
+
+    def build(self, sim: Simulator) -> np.ndarray:
+        """The observation array ``(num_envs, n_agents, dim)`` of the simulator's current state."""
+        o = sim.observables()
+        y = sim.state
+        s = y[..., st.S]
+        ahead = self._paths.at(sim.path_index[..., None], s[..., None] + self.preview_m)[..., 4]
+        v_t = o.v_t
+        lengths = sim.bank.lengths[sim.path_index]
+        cols = [
+            o.s_e,
+            o.y_e,
+            np.sin(o.psi_e),
+            np.cos(o.psi_e),
+            o.psi_e,
+            o.depth_error,
+            y[..., st.U],
+            y[..., st.V],
+            y[..., st.R],
+            v_t - self.leader_speed,
+            o.curvature,
+        ]
+        cols += [ahead[..., k] for k in range(self.preview_m.shape[0])]
+        psi = y[..., st.PSI]
+        cols += [o.s_dot, s / lengths, s, np.sin(psi), np.cos(psi), y[..., st.Z]]
+        own = np.stack(cols, axis=-1)
+        own *= self._inv_own
+        np.clip(own, self._low_own, self._high_own, out=own)
+        if not self.shared:
+            return own
+        return np.concatenate([own, self._shared(sim)], axis=-1)
+
+    def _shared(self, sim: Simulator) -> np.ndarray:
+        ch = sim.channel
+        E, V = sim.num_envs, sim.n_vehicles
+        lane = np.broadcast_to(self._lane, (E, V, 2))
+        if V == 1:
+            return np.array(lane)
+        rx = ch.last_rx_time_s[:, self._snd, self._rcv]  # (E, V, V-1)
+        never = rx == -np.inf
+        val = ch.last_value[:, self._snd, self._rcv]
+        blk = np.empty((E, V, V - 1, 3))
+        blk[..., 0] = np.where(never, 0.0, np.clip(val / self.message_scale, -1.0, 1.0))
+        age = (sim.time_s[:, None, None] - np.where(never, 0.0, rx)) / AGE_SCALE
+        blk[..., 1] = np.where(never, AGE_BOUND, np.clip(age, 0.0, AGE_BOUND))
+        blk[..., 2] = never
+        return np.concatenate([blk.reshape(E, V, 3 * (V - 1)), lane], axis=-1)

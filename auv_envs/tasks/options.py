@@ -1,0 +1,389 @@
+"""Options of the tasks: one frozen, validated dataclass per environment.
+
+Each holds a :class:`~auv_envs.core.config.SimConfig` (the scenario) plus the task's own options.
+``from_kwargs(**kwargs)`` maps the environments' keyword arguments (``gymnasium.make(...,
+**kwargs)``, ``formation_v0.parallel_env(**kwargs)``) onto it; an unknown keyword raises
+``TypeError`` naming it.
+
+Keywords shared by every env (SI units):
+
+* ``sim``: a base :class:`SimConfig` (the keywords below override its fields);
+* ``pipeline``: a built-in name (``"straight"``, ``"arc"``, ``"s_curve"``, ``"circle"``,
+  ``"paper"``), ``"random"`` (one of the built-ins drawn per episode), an ``(N, 2)`` / ``(N, 3)``
+  array of waypoints (x, y[, depth]) or a ``PathTable``; ``pipelines``: a list of specs to draw
+  from per episode;
+* ``vehicle_model`` (``"kinematic"`` | ``"dynamic"``), ``dt_s``, ``integrator``,
+  ``leader_speed_mps``, ``virtual_target_gain``, ``current`` (dict or ``CurrentConfig``);
+* ``start`` (dict or ``StartConfig``), or any of ``start_arc_length_m``, ``start_speed_mps``,
+  ``position_noise_m``, ``heading_noise_rad``, ``speed_noise_mps`` to change the default start,
+  and ``randomize_start=False`` to zero its noise;
+* ``episode_length_s``, ``lost_distance_m``, ``reward_weights`` (dict or weights dataclass),
+  ``curvature_preview_m`` (arc lengths ahead of the target for the curvature preview);
+* ``altitudes_m`` (scalar or one per vehicle).
+
+Formation keywords: ``n_followers``; ``lateral_offsets_m``, ``altitudes_m``,
+``along_track_offsets_m`` (one entry per vehicle, **the leader's first**, as in SimConfig;
+``n_followers`` takes the first ``n_followers`` followers, more followers than offsets raise);
+``channel`` (dict or ``ChannelConfig``); ``message_mode`` (``"arc_length"`` | ``"learned"``);
+``transmit_gate`` (bool); ``broadcast_period_s`` (None = every step). FormationFollower adds
+``learner`` (index of the learning follower, 1 = first follower) and ``reference_variant``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from auv_envs.core.channel import ChannelConfig
+from auv_envs.core.config import PAPER_INITIAL_POSITIONS_M, SimConfig, StartConfig
+from auv_envs.core.current import CurrentConfig
+from auv_envs.core.pipelines import BUILTIN_NAMES
+from auv_envs.core.validation import check_choice, check_positive, check_range
+from auv_envs.tasks.rewards import FormationRewardWeights, PipelineRewardWeights, weights_from
+
+__all__ = [
+    "FormationFollowerOptions",
+    "FormationOptions",
+    "PipelineFollowingOptions",
+    "default_channel",
+]
+
+MESSAGE_MODES = ("arc_length", "learned")
+DEFAULT_PREVIEW_M = (5.0, 10.0, 20.0, 40.0)
+#: Default start of the single env: near the start of the pipeline, randomised at every reset.
+SINGLE_START = StartConfig(
+    positions_m=None,
+    headings_rad=0.0,
+    speed_mps=0.5,
+    arc_length_m=20.0,
+    position_noise_m=5.0,
+    heading_noise_rad=0.5,
+    speed_noise_mps=0.3,
+)
+#: Headroom of the default channel budget over the continuous broadcast (1.25: 400 bit/s for
+#: 32-bit messages every 0.1 s).
+BUDGET_HEADROOM = 1.25
+
+
+def default_channel(dt_s: float, message_bits: int = 32) -> ChannelConfig:
+    """The formation's default channel: float32 messages, range delay at 1500 m/s, no loss, and
+    a budget ``1.25 * message_bits / dt_s`` (400 bit/s at dt = 0.1 s) so that the paper's
+    continuous broadcast (one message per step) always fits."""
+    return ChannelConfig(
+        message_bits=message_bits,
+        quantization="float32",
+        bandwidth_bps=BUDGET_HEADROOM * message_bits / dt_s,
+    )
+
+
+_SIM_KEYS = (
+    "vehicle_model",
+    "dt_s",
+    "integrator",
+    "leader_speed_mps",
+    "virtual_target_gain",
+    "backend",
+)
+_START_KEYS = {
+    "start_arc_length_m": "arc_length_m",
+    "start_speed_mps": "speed_mps",
+    "position_noise_m": "position_noise_m",
+    "heading_noise_rad": "heading_noise_rad",
+    "speed_noise_mps": "speed_noise_mps",
+}
+_COMMON_KEYS = (
+    {"sim", "pipeline", "pipelines", "current", "start", "randomize_start", "altitudes_m"}
+    | set(_SIM_KEYS)
+    | set(_START_KEYS)
+)
+_FORMATION_KEYS = {"n_followers", "lateral_offsets_m", "along_track_offsets_m", "channel"}
+
+
+def _check_unknown(kwargs: Mapping[str, Any], accepted: set[str], who: str) -> None:
+    unknown = sorted(set(kwargs) - accepted)
+    if unknown:
+        raise TypeError(
+            f"{who} got unknown keyword argument(s) {unknown}; accepted: {sorted(accepted)}"
+        )
+
+
+def _pipeline_changes(kw: dict[str, Any]) -> dict[str, Any]:
+    ch: dict[str, Any] = {}
+    if "pipeline" in kw:
+        spec = kw.pop("pipeline")
+        if isinstance(spec, str) and spec == "random":
+            ch["pipelines"] = BUILTIN_NAMES
+        else:
+            if isinstance(spec, (list, tuple)):
+                spec = np.asarray(spec, dtype=float)
+            ch["pipeline"], ch["pipelines"] = spec, None
+    if "pipelines" in kw:
+        ch["pipelines"] = tuple(kw.pop("pipelines"))
+    return ch
+
+
+def _sim_changes(kw: dict[str, Any]) -> dict[str, Any]:
+    ch = _pipeline_changes(kw)
+    for k in _SIM_KEYS:
+        if k in kw:
+            ch[k] = kw.pop(k)
+    if "current" in kw:
+        cur = kw.pop("current")
+        ch["current"] = CurrentConfig(**cur) if isinstance(cur, Mapping) else cur
+        if not isinstance(ch["current"], CurrentConfig):
+            raise TypeError(f"current must be a dict or CurrentConfig, got {type(cur).__name__}")
+    return ch
+
+
+def _start(kw: dict[str, Any], default: StartConfig) -> StartConfig:
+    start = kw.pop("start", None)
+    if start is None:
+        start = default
+    elif isinstance(start, Mapping):
+        start = StartConfig(**start)
+    elif not isinstance(start, StartConfig):
+        raise TypeError(f"start must be a dict or StartConfig, got {type(start).__name__}")
+    changes = {_START_KEYS[k]: kw.pop(k) for k in list(kw) if k in _START_KEYS}
+    if not kw.pop("randomize_start", True):
+        changes.update(position_noise_m=0.0, heading_noise_rad=0.0, speed_noise_mps=0.0)
+    return dataclasses.replace(start, **changes) if changes else start
+
+
+def _power_of_two_at_least(x: float) -> float:
+    return float(2.0 ** math.ceil(math.log2(max(float(x), 1.0))))
+
+
+@dataclass(frozen=True)
+class _TaskOptions:
+    episode_length_s: float = 300.0
+    lost_distance_m: float = 50.0
+    curvature_preview_m: tuple[float, ...] = DEFAULT_PREVIEW_M
+
+    def _validate_common(self) -> None:
+        sim = self.sim  # type: ignore[attr-defined]
+        if not isinstance(sim, SimConfig):
+            raise TypeError(f"sim must be a SimConfig, got {type(sim).__name__}")
+        check_positive("episode_length_s", self.episode_length_s, "s")
+        if self.episode_length_s < sim.dt_s:
+            raise ValueError(
+                f"episode_length_s ({self.episode_length_s}) must be >= dt_s ({sim.dt_s})"
+            )
+        check_positive("lost_distance_m", self.lost_distance_m, "m")
+        prev = tuple(float(p) for p in np.atleast_1d(self.curvature_preview_m))
+        if not all(math.isfinite(p) and p > 0 for p in prev):
+            raise ValueError(f"curvature_preview_m must be positive distances, got {prev}")
+        object.__setattr__(self, "curvature_preview_m", prev)
+
+    @property
+    def max_steps(self) -> int:
+        """Number of steps after which the episode is truncated."""
+        return max(1, int(math.ceil(self.episode_length_s / self.sim.dt_s - 1e-9)))  # type: ignore[attr-defined]
+
+
+@dataclass(frozen=True)
+class PipelineFollowingOptions(_TaskOptions):
+    """Options of ``auv_envs/PipelineFollowing-v0`` (one vehicle, no channel).
+
+    Defaults: the ``"s_curve"`` pipeline, kinematic model, dt = 0.1 s, a 200 s episode, start
+    randomised around the pipeline point at arc length 20 m (+-5 m in x and y, +-0.5 rad heading,
+    speed 0.5 +- 0.3 m/s), lost when farther than 50 m from the virtual target.
+    """
+
+    sim: SimConfig = field(
+        default_factory=lambda: SimConfig(
+            pipeline="s_curve",
+            lateral_offsets_m=(0.0,),
+            altitudes_m=(5.0,),
+            along_track_offsets_m=(0.0,),
+            start=SINGLE_START,
+        )
+    )
+    episode_length_s: float = 200.0
+    reward_weights: PipelineRewardWeights = field(default_factory=PipelineRewardWeights)
+
+    def __post_init__(self) -> None:
+        self._validate_common()
+        if self.sim.n_vehicles != 1:
+            raise ValueError(f"PipelineFollowing has one vehicle; sim has {self.sim.n_vehicles}")
+        if self.sim.channel is not None:
+            raise ValueError("PipelineFollowing has no acoustic channel (sim.channel must be None)")
+        object.__setattr__(
+            self, "reward_weights", weights_from(PipelineRewardWeights, self.reward_weights)
+        )
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> PipelineFollowingOptions:
+        own = {f.name for f in dataclasses.fields(cls)} - {"sim"}
+        _check_unknown(kwargs, _COMMON_KEYS | own, "PipelineFollowing")
+        kw = dict(kwargs)
+        base = kw.pop("sim", None) or cls().sim
+        ch = _sim_changes(kw)
+        if "altitudes_m" in kw:
+            ch["altitudes_m"] = kw.pop("altitudes_m")
+        ch["start"] = _start(kw, base.start)
+        sim = base.replace(**ch)
+        return cls(sim=sim, **kw)
+
+
+@dataclass(frozen=True)
+class FormationOptions(_TaskOptions):
+    """Options of ``formation_v0`` (leader + followers over the acoustic channel).
+
+    Defaults: the paper's Section 5 scenario (``SimConfig()``: pipeline ``"paper"``, triangle of
+    three vehicles, d = (0, -7, +7) m, l0 = (0, 5, 5) m, 5 m above the pipeline, the paper's
+    initial positions), a 300 s episode at dt = 0.1 s, the channel :func:`default_channel`,
+    ``message_mode="arc_length"``, ``transmit_gate=True``, a message every step.
+
+    Attributes:
+        message_mode: ``"arc_length"``: a transmitted message carries the sender's generalised
+            along-path length (its virtual target's pipeline arc length, the paper's s_1);
+            ``"learned"``: it carries the agent's message action component in [-1, 1].
+        transmit_gate: every agent's action has a gate component, it transmits when ``> 0``;
+            ``False``: no gate, the leader always transmits and the followers never.
+        broadcast_period_s: ``None``: an agent may transmit every step; a multiple of ``dt_s``:
+            only at the steps where ``t`` is a multiple of it (``1.0``: the 1 Hz broadcast).
+            Requests at other steps are not sent (and cost nothing).
+    """
+
+    sim: SimConfig = field(default_factory=lambda: SimConfig(channel=default_channel(0.1)))
+    episode_length_s: float = 300.0
+    reward_weights: FormationRewardWeights = field(default_factory=FormationRewardWeights)
+    message_mode: str = "arc_length"
+    transmit_gate: bool = True
+    broadcast_period_s: float | None = None
+
+    def __post_init__(self) -> None:
+        self._validate_common()
+        sim = self.sim
+        if sim.channel is None:
+            raise ValueError(
+                "the formation needs an acoustic channel (sim.channel is None); "
+                "pass channel={...} (budget bandwidth_bps > 0)"
+            )
+        if not sim.channel.bandwidth_bps > 0:
+            raise ValueError(
+                f"channel budget bandwidth_bps must be > 0 bit/s, got {sim.channel.bandwidth_bps}"
+            )
+        check_choice("message_mode", self.message_mode, MESSAGE_MODES)
+        if not isinstance(self.transmit_gate, (bool, np.bool_)):
+            raise TypeError(f"transmit_gate must be a bool, got {self.transmit_gate!r}")
+        if self.message_mode == "learned" and sim.channel.quantization == "uniform":
+            if sim.channel.value_min > -1.0 or sim.channel.value_max < 1.0:
+                raise ValueError(
+                    "message_mode='learned' sends values in [-1, 1]: the uniform "
+                    "quantiser's [value_min, value_max] must contain it"
+                )
+        if self.broadcast_period_s is not None:
+            p = check_positive("broadcast_period_s", self.broadcast_period_s, "s")
+            k = round(p / sim.dt_s)
+            if k < 1 or abs(k * sim.dt_s - p) > 1e-9 * max(1.0, p):
+                raise ValueError(
+                    f"broadcast_period_s ({p}) must be a whole multiple of dt_s ({sim.dt_s})"
+                )
+            object.__setattr__(self, "broadcast_period_s", p)
+        object.__setattr__(
+            self, "reward_weights", weights_from(FormationRewardWeights, self.reward_weights)
+        )
+
+    @property
+    def broadcast_period_steps(self) -> int:
+        if self.broadcast_period_s is None:
+            return 1
+        return int(round(self.broadcast_period_s / self.sim.dt_s))
+
+    @property
+    def n_followers(self) -> int:
+        return self.sim.n_vehicles - 1
+
+    @classmethod
+    def _accepted(cls) -> set[str]:
+        own = {f.name for f in dataclasses.fields(cls)} - {"sim"}
+        return _COMMON_KEYS | _FORMATION_KEYS | own
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> FormationOptions:
+        _check_unknown(kwargs, cls._accepted(), cls.__name__.replace("Options", ""))
+        kw = dict(kwargs)
+        base = kw.pop("sim", None)
+        base_given = base is not None
+        base = base or SimConfig()
+        ch = _sim_changes(kw)
+        geometry = {}
+        for k in ("lateral_offsets_m", "altitudes_m", "along_track_offsets_m"):
+            value = kw.pop(k, getattr(base, k))
+            geometry[k] = (
+                np.full(len(base.lateral_offsets_m), float(value))
+                if np.ndim(value) == 0
+                else np.asarray(value, dtype=float).reshape(-1)
+            )
+        n_f = kw.pop("n_followers", None)
+        lens = {k: len(v) for k, v in geometry.items()}
+        if n_f is not None:
+            if isinstance(n_f, bool) or not isinstance(n_f, (int, np.integer)) or n_f < 1:
+                raise ValueError(f"n_followers must be an integer >= 1, got {n_f!r}")
+            for k, n in lens.items():
+                if n - 1 < n_f:
+                    raise ValueError(
+                        f"n_followers={n_f} but {k} lists only {n - 1} follower(s) "
+                        f"(entries after the leader's): give one offset per "
+                        f"vehicle, the leader's first"
+                    )
+            geometry = {k: v[: n_f + 1] for k, v in geometry.items()}
+        elif len(set(lens.values())) != 1:
+            raise ValueError(
+                f"lateral_offsets_m, altitudes_m and along_track_offsets_m must "
+                f"have one entry per vehicle (leader first); got lengths {lens}"
+            )
+        ch.update({k: tuple(v.tolist()) for k, v in geometry.items()})
+        n_vehicles = len(ch["lateral_offsets_m"])
+        # default start: the paper's initial positions for the paper's scenario, else the slots
+        if "start" in kw or base_given:
+            default_start = base.start
+        elif (
+            ch.get("pipeline", base.pipeline) == "paper"
+            and ch.get("pipelines") is None
+            and (n_vehicles == len(PAPER_INITIAL_POSITIONS_M))
+        ):
+            default_start = StartConfig()
+        else:
+            default_start = StartConfig(positions_m=None, speed_mps=0.1, arc_length_m=20.0)
+        ch["start"] = _start(kw, default_start)
+        if "channel" in kw:
+            chan = kw.pop("channel")
+            if isinstance(chan, Mapping):
+                chan = ChannelConfig(**chan)
+            if not isinstance(chan, ChannelConfig):
+                raise TypeError(
+                    f"channel must be a dict or ChannelConfig, got {type(chan).__name__}"
+                )
+            ch["channel"] = chan
+        elif not base_given:
+            ch["channel"] = default_channel(float(ch.get("dt_s", base.dt_s)))
+        sim = base.replace(**ch)
+        return cls(sim=sim, **kw)
+
+
+@dataclass(frozen=True)
+class FormationFollowerOptions(FormationOptions):
+    """Options of ``auv_envs/FormationFollower-v0``: the formation, one learning follower.
+
+    Attributes:
+        learner: index of the learning vehicle (1 = the first follower).
+        reference_variant: speed law of the reference policy driving the other vehicles.
+    """
+
+    learner: int = 1
+    reference_variant: str = "feedforward"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        n = self.sim.n_vehicles
+        if isinstance(self.learner, bool) or not isinstance(self.learner, (int, np.integer)):
+            raise ValueError(f"learner must be an integer in [1, {n - 1}], got {self.learner!r}")
+        check_range("learner", self.learner, 1, n - 1)
+        check_choice("reference_variant", self.reference_variant, ("paper", "feedforward"))

@@ -1,0 +1,146 @@
+"""The reference policy through the environments: paper numbers, degraded channel, both levels."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import auv_envs  # noqa: F401
+from agents import AnalyticPolicy
+from auv_envs import formation_v0
+from auv_envs.tasks import FormationOptions, FormationTask
+
+#: the 1 Hz / 32-bit / 20 % loss / range-delay channel of the issue
+DEGRADED = dict(
+    broadcast_period_s=1.0,
+    channel=dict(
+        message_bits=32,
+        bandwidth_bps=40.0,
+        loss_model="bernoulli",
+        loss_probability=0.2,
+        propagation_delay=True,
+    ),
+)
+
+
+def run_formation(variant: str, **kwargs) -> dict[str, np.ndarray]:
+    env = formation_v0.parallel_env(**kwargs)
+    policy = AnalyticPolicy(env, variant=variant)
+    obs, _ = env.reset(seed=0)
+    policy.reset(seed=0)
+    keys = ("cross_track_error", "along_track_error", "heading_error", "speed")
+    rec = {k: [] for k in keys + ("formation_error", "t")}
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy.act(obs))
+        for k in keys:
+            rec[k].append([infos[a][k] for a in env.possible_agents])
+        rec["formation_error"].append(
+            [infos[a]["formation_error"] for a in env.possible_agents[1:]]
+        )
+        rec["t"].append(env.task.sim.time_s[0])
+    return {k: np.asarray(v) for k, v in rec.items()}
+
+
+def last_50s(rec: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    sel = rec["t"] > rec["t"][-1] - 50.0 + 1e-9
+    return {k: np.abs(v[sel]).max(axis=0) for k, v in rec.items() if k != "t"}
+
+
+@pytest.mark.parametrize("variant", ["paper", "feedforward"])
+def test_paper_reproduction_through_formation_v0(variant):
+    rec = run_formation(variant)
+    assert rec["t"][-1] == pytest.approx(300.0)
+    m = last_50s(rec)
+    assert m["cross_track_error"].max() < 0.05 and m["along_track_error"].max() < 0.05
+    assert m["formation_error"].max() < 0.1
+    sel = rec["t"] > rec["t"][-1] - 50.0 + 1e-9
+    assert np.abs(rec["speed"][sel, 0] - 1.0).max() < 0.01
+    if variant == "feedforward":  # the feed-forward law removes the curve residual
+        assert m["formation_error"].max() < 0.02
+    print(
+        f"{variant}: last 50 s max|y_e| {m['cross_track_error'].max():.2e} m, "
+        f"max|s_e| {m['along_track_error'].max():.2e} m, "
+        f"max|Delta s| {m['formation_error'].max():.3e} m"
+    )
+
+
+def test_degraded_channel_still_settles():
+    rec = run_formation("feedforward", **DEGRADED)
+    m = last_50s(rec)
+    print(f"degraded channel: last 50 s max|Delta s| {m['formation_error'].max():.3e} m")
+    assert m["formation_error"].max() < 0.1
+    assert m["cross_track_error"].max() < 0.05
+
+
+@pytest.mark.parametrize("model", ["kinematic", "dynamic"])
+def test_single_env_keeps_cross_track_small(model):
+    env = gym.make("auv_envs/PipelineFollowing-v0", vehicle_model=model, episode_length_s=120.0)
+    policy = AnalyticPolicy(env, variant="paper")
+    for seed in (0, 1):
+        obs, _ = env.reset(seed=seed)
+        policy.reset(seed=seed)
+        ye = []
+        while True:
+            obs, _, term, trunc, info = env.step(policy.act(obs))
+            ye.append(info["cross_track_error"])
+            if term or trunc:
+                break
+        assert trunc and not term
+        assert np.abs(ye[-400:]).max() < 0.05  # settled over the last 40 s
+
+
+def test_dynamic_formation_and_aec_and_batch():
+    kw = dict(vehicle_model="dynamic", episode_length_s=60.0)
+    aec = formation_v0.env(**kw)
+    policy = AnalyticPolicy(aec, variant="feedforward")
+    aec.reset(seed=0)
+    for agent in aec.agent_iter():
+        obs, _, term, trunc, _ = aec.last()
+        aec.step(None if term or trunc else policy.act({agent: obs})[agent])
+    # batched task: 2 envs at once equal the parallel env
+    opts = FormationOptions.from_kwargs(**kw)
+    task = FormationTask(opts, num_envs=2)
+    tpol = AnalyticPolicy(task, variant="feedforward")
+    obs_b, _ = task.reset(seeds=np.array([0, 0]))
+    env = formation_v0.parallel_env(**kw)
+    ppol = AnalyticPolicy(env, variant="feedforward")
+    obs, _ = env.reset(seed=0)
+    for _ in range(200):
+        obs_b = task.step(tpol.act(obs_b))[0]
+        obs = env.step(ppol.act(obs))[0]
+    assert np.array_equal(obs_b[0], obs_b[1])
+    assert np.array_equal(obs_b[0], np.stack([obs[a] for a in env.possible_agents]))
+    assert np.abs(obs_b[0, :, 1]).max() * 16 < 1.0  # y_e settled to < 1 m after 20 s
+
+
+def test_formation_follower_env_with_the_policy():
+    env = gym.make("auv_envs/FormationFollower-v0", episode_length_s=300.0)
+    policy = AnalyticPolicy(env, variant="feedforward")
+    obs, _ = env.reset(seed=0)
+    ds = []
+    while True:
+        obs, _, term, trunc, info = env.step(policy.act(obs))
+        ds.append(info["formation_error"])
+        if term or trunc:
+            break
+    assert np.abs(ds[-500:]).max() < 0.02
+
+
+def test_learned_message_mode_carries_the_arc_length():
+    env = formation_v0.parallel_env(message_mode="learned", episode_length_s=200.0)
+    policy = AnalyticPolicy(env, variant="feedforward")
+    obs, _ = env.reset(seed=0)
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy.act(obs))
+    assert abs(infos["follower_1"]["formation_error"]) < 0.05
+
+
+def test_policy_rejects_bad_input():
+    env = formation_v0.parallel_env()
+    obs, _ = env.reset(seed=0)
+    policy = AnalyticPolicy(env)
+    with pytest.raises(ValueError):
+        policy.act(dict(obs, stranger=obs["leader_0"]))
+    with pytest.raises(ValueError):
+        AnalyticPolicy(env, variant="magic")
