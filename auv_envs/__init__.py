@@ -20,9 +20,19 @@ _GYM_ENVS = {
     "auv_envs/PipelineFollowing-v0": "auv_envs.envs.pipeline_following:PipelineFollowingEnv",
     "auv_envs/FormationFollower-v0": "auv_envs.envs.formation_follower:FormationFollowerEnv",
 }
+#: native vector envs (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``)
+_GYM_VECTOR_ENVS = {
+    "auv_envs/PipelineFollowing-v0": "auv_envs.vector.gym_vector:PipelineFollowingVectorEnv",
+    "auv_envs/FormationFollower-v0": "auv_envs.vector.gym_vector:FormationFollowerVectorEnv",
+}
 for _id, _entry in _GYM_ENVS.items():
     if _id not in _gym_registry:
-        _gym_register(id=_id, entry_point=_entry, disable_env_checker=False)
+        _gym_register(
+            id=_id,
+            entry_point=_entry,
+            vector_entry_point=_GYM_VECTOR_ENVS[_id],
+            disable_env_checker=False,
+        )
 
 
 def _register_pettingzoo() -> None:

@@ -279,3 +279,34 @@ def test_unknown_names_list_accepted_ones() -> None:
         ChannelConfig(loss_model="gilbert")
     with pytest.raises(ValueError, match="'float32', 'float64', 'uniform'"):
         ChannelConfig(quantization="int8")
+
+
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        ChannelConfig(),
+        ChannelConfig(loss_model="bernoulli", loss_probability=0.3, bandwidth_bps=40.0),
+        ChannelConfig(loss_model="snr", bandwidth_bps=50.0, propagation_delay=False),
+        ChannelConfig(quantization="uniform", message_bits=12, value_max=600.0),
+    ],
+)
+def test_compiled_step_equals_numpy_step(cfg: ChannelConfig) -> None:
+    """The Numba step and the NumPy step leave identical channel states (bit for bit)."""
+    pytest.importorskip("numba")
+    E, V = 5, 4
+    ref, fast = AcousticChannel(cfg, E, V), AcousticChannel(cfg, E, V)
+    ref.use_kernel = False
+    r_ref, r_fast, r = np.random.default_rng(0), np.random.default_rng(0), np.random.default_rng(5)
+    names = ["tokens", "bits_sent", "dropped_budget", "sent_count", "dropped_budget_count",
+             "bits_sent_total", "pending_value", "pending_tx_time_s", "pending_arrival_s",
+             "last_value", "last_rx_time_s", "last_tx_time_s", "delivered", "delivered_count",
+             "lost_count", "overwritten_count"]  # fmt: skip
+    for k in range(300):
+        pos = r.uniform(-1500.0, 1500.0, (E, V, 3))  # ranges up to km: delays span steps
+        tx, val = r.random((E, V)) < 0.5, r.uniform(0.0, 500.0, (E, V))
+        t = np.full(E, k * 0.1)
+        ref.step(t, 0.1, pos, tx, val, r_ref)
+        fast.step(t, 0.1, pos, tx, val, r_fast)
+    for n in names:
+        np.testing.assert_array_equal(getattr(ref, n), getattr(fast, n), err_msg=n)
+    assert ref.delivered_count.sum() > 0

@@ -239,7 +239,8 @@ def packet_success_probability(range_m: np.ndarray, config: ChannelConfig) -> np
 def link_ranges(positions: np.ndarray) -> np.ndarray:
     """Pairwise 3-D distances ``(E, S, R)`` (m) from positions ``(E, V, 3)``."""
     diff = positions[:, :, None, :] - positions[:, None, :, :]
-    return np.sqrt(np.einsum("esrk,esrk->esr", diff, diff))
+    d0, d1, d2 = diff[..., 0], diff[..., 1], diff[..., 2]
+    return np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)  # this summation order in the kernel too
 
 
 # ---------------------------------------------------------------------------------------------
@@ -299,6 +300,8 @@ class AcousticChannel:
         self.delivered_count = np.empty((e, v, v), dtype=np.int64)
         self.lost_count = np.empty((e, v, v), dtype=np.int64)
         self.overwritten_count = np.empty((e, v, v), dtype=np.int64)
+        #: use the compiled step (same semantics, in place) when Numba is installed
+        self.use_kernel = True
         self.reset(None)
 
     # -- state management ---------------------------------------------------------------------
@@ -349,6 +352,9 @@ class AcousticChannel:
         if not dt_s > 0.0:
             raise ValueError(f"AcousticChannel.step dt_s must be > 0 s, got {dt_s!r}")
         t = np.broadcast_to(np.asarray(t_s, dtype=np.float64), (self.num_envs,))
+        if _channel_kernel is not None and self.use_kernel:
+            self._step_kernel(t, dt_s, positions, transmit, values, rng)
+            return
         t_end = t + dt_s
         self._refill(dt_s)
         self.delivered[...] = False
@@ -411,6 +417,28 @@ class AcousticChannel:
         self.delivered |= due
         self.delivered_count += due
 
+    def _step_kernel(self, t, dt_s, positions, transmit, values, rng) -> None:
+        cfg = self.config
+        code = LOSS_MODELS.index(cfg.loss_model)
+        e, v = self.num_envs, self.n_vehicles
+        draws = rng.random((e, v, v)) if code != 0 else np.empty((0, 0, 0))
+        _channel_kernel(
+            t, float(dt_s), np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(transmit, dtype=np.bool_),
+            quantize(np.asarray(values, dtype=np.float64), cfg), draws, code,
+            np.array([
+                cfg.bandwidth_bps, cfg.capacity_bits, float(cfg.message_bits), _TOKEN_RTOL,
+                cfg.sound_speed_mps, 1.0 if cfg.propagation_delay else 0.0, cfg.loss_probability,
+                cfg.source_level_db - noise_level_db(cfg.bandwidth_hz), cfg.absorption_db_per_km,
+                cfg.snr_threshold_db, cfg.snr_width_db,
+            ]),
+            self.tokens, self.bits_sent, self.dropped_budget, self.sent_count,
+            self.dropped_budget_count, self.bits_sent_total, self.pending_value,
+            self.pending_tx_time_s, self.pending_arrival_s, self.last_value, self.last_rx_time_s,
+            self.last_tx_time_s, self.delivered, self.delivered_count, self.lost_count,
+            self.overwritten_count,
+        )  # fmt: skip
+
     # -- receiver-side helpers ----------------------------------------------------------------
 
     def received(self, receiver_index: int) -> np.ndarray:
@@ -431,3 +459,83 @@ class AcousticChannel:
         """
         t = np.broadcast_to(np.asarray(t_s, dtype=np.float64), (self.num_envs,))
         return t[:, None, None] - self.last_tx_time_s
+
+
+# ---------------------------------------------------------------------------------------------
+# Compiled step (same semantics as AcousticChannel.step's NumPy path, in place)
+# ---------------------------------------------------------------------------------------------
+
+try:
+    import numba as _numba
+except ImportError:  # pragma: no cover - numba is optional
+    _numba = None
+
+_channel_kernel = None
+if _numba is not None:
+
+    @_numba.njit(cache=True, nogil=True)
+    def _deliver_env(ei, t_end, pv, ptx, parr, lv, lrx, ltx, delivered, dcount):
+        V = pv.shape[1]
+        for s in range(V):
+            for r in range(V):
+                if parr[ei, s, r] <= t_end:
+                    lv[ei, s, r] = pv[ei, s, r]
+                    lrx[ei, s, r] = parr[ei, s, r]
+                    ltx[ei, s, r] = ptx[ei, s, r]
+                    parr[ei, s, r] = np.inf
+                    delivered[ei, s, r] = True
+                    dcount[ei, s, r] += 1
+
+    @_numba.njit(cache=True, nogil=True)
+    def _channel_kernel_impl(t, dt, pos, tx, decoded, draws, code, prm, tokens, bits_sent,
+                             dropped, sent_count, dropped_count, bits_total, pv, ptx, parr, lv,
+                             lrx, ltx, delivered, dcount, lost, overwritten):  # fmt: skip
+        bw, cap, bits, rtol = prm[0], prm[1], prm[2], prm[3]
+        c_sound, delay_on, p_loss = prm[4], prm[5], prm[6]
+        sl_minus_nl, alpha, thr, width = prm[7], prm[8], prm[9], prm[10]
+        E, V = tokens.shape[0], tokens.shape[1]
+        for ei in range(E):
+            t_end = t[ei] + dt
+            for s in range(V):
+                tokens[ei, s] = min(tokens[ei, s] + bw * dt, cap)
+                for r in range(V):
+                    delivered[ei, s, r] = False
+            _deliver_env(ei, t_end, pv, ptx, parr, lv, lrx, ltx, delivered, dcount)
+            for s in range(V):
+                afford = tokens[ei, s] >= bits * (1.0 - rtol)
+                sent = tx[ei, s] and afford
+                if sent:
+                    tokens[ei, s] = max(tokens[ei, s] - bits, 0.0)
+                bits_sent[ei, s] = bits if sent else 0.0
+                dropped[ei, s] = tx[ei, s] and not afford
+                sent_count[ei, s] += 1 if sent else 0
+                dropped_count[ei, s] += 1 if dropped[ei, s] else 0
+                bits_total[ei, s] += bits_sent[ei, s]
+                if not sent:
+                    continue
+                for r in range(V):
+                    if r == s:
+                        continue
+                    dx = pos[ei, s, 0] - pos[ei, r, 0]
+                    dy = pos[ei, s, 1] - pos[ei, r, 1]
+                    dz = pos[ei, s, 2] - pos[ei, r, 2]
+                    rng_m = math.sqrt(dx * dx + dy * dy + dz * dz)
+                    if code != 0:
+                        if code == 1:
+                            p_ok = 1.0 - p_loss
+                        else:
+                            tl = 20.0 * math.log10(max(rng_m, 1.0)) + alpha * rng_m / 1000.0
+                            z = (sl_minus_nl - tl - thr) / width
+                            p_ok = 0.5 * (1.0 + math.tanh(0.5 * z))
+                        if not draws[ei, s, r] < p_ok:
+                            lost[ei, s, r] += 1
+                            continue
+                    arrival = t[ei] + rng_m / c_sound if delay_on != 0.0 else t[ei]
+                    if math.isfinite(parr[ei, s, r]):
+                        overwritten[ei, s, r] += 1
+                    pv[ei, s, r] = decoded[ei, s]
+                    ptx[ei, s, r] = t[ei]
+                    parr[ei, s, r] = arrival
+            _deliver_env(ei, t_end, pv, ptx, parr, lv, lrx, ltx, delivered, dcount)
+
+    _channel_kernel = _channel_kernel_impl

@@ -143,6 +143,9 @@ class OceanCurrent:
         self.num_envs = int(num_envs)
         self.speed = np.full(self.num_envs, config.mean_speed_mps, dtype=np.float64)
         self.direction = np.full(self.num_envs, config.mean_direction_rad, dtype=np.float64)
+        #: a current with zero std never changes after reset: its velocity is computed once
+        self._constant = config.speed_std_mps == 0.0 and config.direction_std_rad == 0.0
+        self._velocity: np.ndarray | None = None
 
     def _saturate(self, speed: np.ndarray) -> np.ndarray:
         return np.clip(speed, self.config.min_speed_mps, self.config.max_speed_mps)
@@ -171,13 +174,17 @@ class OceanCurrent:
             direction = direction + cfg.direction_std_rad * rng.standard_normal(n)
         self.speed[idx] = self._saturate(speed)
         self.direction[idx] = direction
+        self._velocity = None
 
     def step(self, dt: float, rng: np.random.Generator) -> None:
         """Advance every env by ``dt`` seconds (exact Gauss-Markov update, then saturation)."""
         if not dt > 0.0:
             raise ValueError(f"OceanCurrent.step dt must be > 0 s, got {dt!r}")
         cfg = self.config
+        if self._constant:
+            return
         mu = cfg.mu
+        self._velocity = None
         if cfg.speed_std_mps > 0.0 or np.any(self.speed != cfg.mean_speed_mps):
             speed = gauss_markov_step(
                 self.speed, cfg.mean_speed_mps, cfg.speed_std_mps, mu, dt, rng
@@ -190,4 +197,7 @@ class OceanCurrent:
 
     def velocity(self) -> np.ndarray:
         """Inertial water velocity ``(num_envs, 2)`` = (east, north) components (m/s)."""
-        return self.speed[:, None] * np.stack((np.cos(self.direction), np.sin(self.direction)), -1)
+        if self._velocity is None:
+            d = self.direction
+            self._velocity = self.speed[:, None] * np.stack((np.cos(d), np.sin(d)), -1)
+        return self._velocity

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from auv_envs.core import state as st
+from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.base import BaseTask
 from auv_envs.tasks.observations import PathSampler
 from auv_envs.tasks.options import FormationOptions
@@ -68,7 +69,15 @@ class FormationTask(BaseTask):
         delta = np.zeros((E, V))
         dist = np.zeros((E, V))
         slot = self._slot
-        if V > 1:
+        if V > 1 and tk.HAVE_NUMBA:
+            slot = np.full((E, V, 3), np.nan)
+            p = self._pipes
+            tk.formation(
+                np.ascontiguousarray(o.sigma[:, 0]), sim.pipeline_index, sim.state, self._l0,
+                self._d, self._alt, self._pipe_psi0, p.table, p.lengths, p.ds, p.n_samples,
+                p.kmax, delta, dist, slot,
+            )  # fmt: skip
+        elif V > 1:
             pidx = sim.pipeline_index[:, None]
             sigma = o.sigma[:, :1] - self._l0[1:]
             pt = self._pipes.at(pidx, sigma)  # (E, V-1, 5): x, y, z, psi, c
@@ -81,5 +90,6 @@ class FormationTask(BaseTask):
             slot[:, 1:, 1] = pt[..., 1] + self._d[1:] * np.cos(psi)
             slot[:, 1:, 2] = pt[..., 2] - self._alt[1:]
             diff = sim.state[:, 1:, : st.Z + 1] - slot[:, 1:]
-            dist[:, 1:] = np.sqrt(np.einsum("evk,evk->ev", diff, diff))
+            d0, d1, d2 = diff[..., 0], diff[..., 1], diff[..., 2]
+            dist[:, 1:] = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         return delta, dist, slot

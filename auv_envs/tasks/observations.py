@@ -56,6 +56,7 @@ import numpy as np
 from auv_envs.core import state as st
 from auv_envs.core.frenet import wrap_angle  # noqa: F401  (re-exported for policies)
 from auv_envs.core.simulator import Simulator
+from auv_envs.tasks import kernels as tk
 
 __all__ = ["ObservationLayout", "PathSampler", "power_of_two_at_least"]
 
@@ -87,6 +88,15 @@ class PathSampler:
 
     def at(self, path_index: np.ndarray, s: np.ndarray) -> np.ndarray:
         """``(..., 5)`` = x, y, z, psi, c_c at arc lengths ``s`` of paths ``path_index``."""
+        if tk.HAVE_NUMBA:
+            path_index, s = np.broadcast_arrays(np.asarray(path_index, np.intp), s)
+            out = np.empty(s.shape + (5,))
+            tk.sample_linear(
+                self.table, self.lengths, self.ds, self.n_samples, self.kmax,
+                np.ascontiguousarray(path_index).reshape(-1),
+                np.ascontiguousarray(s, dtype=float).reshape(-1), out.reshape(-1, 5),
+            )  # fmt: skip
+            return out
         length = self.lengths[path_index]
         sc = np.minimum(np.maximum(s, 0.0), length)
         u = sc / self.ds[path_index]
@@ -196,6 +206,11 @@ class ObservationLayout:
         self.low = np.array(low)
         self.high = np.array(high)
         self._inv_own = 1.0 / self.scale[: self.own_dim]
+        # the compiled builder reads the simulator's compiled observables buffer
+        self._use_kernel = tk.HAVE_NUMBA and sim.backend == "numba"
+        if shared and V > 1:
+            self._others_c = np.ascontiguousarray(self.others)
+            self._lane_c = np.ascontiguousarray(self._lane)
         self._low_own, self._high_own = self.low[: self.own_dim], self.high[: self.own_dim]
 
     def message_slot(self, receiver: int, sender: int) -> int:
@@ -205,6 +220,8 @@ class ObservationLayout:
 
     def build(self, sim: Simulator) -> np.ndarray:
         """The observation array ``(num_envs, n_agents, dim)`` of the simulator's current state."""
+        if self._use_kernel:
+            return self._build_compiled(sim)
         o = sim.observables()
         y = sim.state
         s = y[..., st.S]
@@ -233,6 +250,28 @@ class ObservationLayout:
         if not self.shared:
             return own
         return np.concatenate([own, self._shared(sim)], axis=-1)
+
+    def _build_compiled(self, sim: Simulator) -> np.ndarray:
+        sim.observables()  # fills sim._obs_buffer
+        E, V = sim.num_envs, sim.n_vehicles
+        out = np.empty((E, V, self.dim))
+        p = self._paths
+        tk.own_observation(
+            sim.state, sim._obs_buffer, p.table, p.lengths, p.ds, p.n_samples, p.kmax,
+            sim.path_index, self.preview_m, self.leader_speed, self._inv_own, self._low_own,
+            self._high_own, out,
+        )  # fmt: skip
+        if self.shared:
+            if V == 1:
+                out[..., self.own_dim :] = self._lane
+            else:
+                ch = sim.channel
+                tk.shared_observation(
+                    ch.last_rx_time_s, ch.last_value, sim.time_s, self._others_c,
+                    float(self.message_scale), AGE_SCALE, AGE_BOUND, self._lane_c,
+                    self.own_dim, out,
+                )  # fmt: skip
+        return out
 
     def _shared(self, sim: Simulator) -> np.ndarray:
         ch = sim.channel

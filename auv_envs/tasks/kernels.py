@@ -1,0 +1,139 @@
+"""Compiled (Numba) versions of the task layer's per-step work, used when Numba is installed.
+
+Same arithmetic, in the same order, as the NumPy code they replace (kept as the reference and
+the fallback): :meth:`auv_envs.tasks.observations.ObservationLayout.build` and
+:meth:`auv_envs.tasks.observations.PathSampler.at`. Each env is computed independently, so a
+batch still equals N single envs bit for bit. ``tests/test_task_kernels.py`` checks agreement.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is optional
+    numba = None
+
+HAVE_NUMBA = numba is not None
+
+if HAVE_NUMBA:
+    _jit = numba.njit(cache=True, nogil=True)
+
+    @_jit
+    def sample_linear(table, lengths, ds, nsamp, kmax, pidx, s, out):
+        """Linear look-up of (x, y, z, psi, c) for flat ``pidx``/``s`` into ``out (n, 5)``."""
+        for i in range(s.shape[0]):
+            p = pidx[i]
+            length = lengths[p]
+            sc = min(max(s[i], 0.0), length)
+            u = sc / ds[p]
+            k = min(int(u), nsamp[p] - 2)
+            t = u - k
+            i0 = p * kmax + k
+            for j in range(5):
+                a = table[i0, j]
+                out[i, j] = a + t * (table[i0 + 1, j] - a)
+            extra = s[i] - sc
+            if extra != 0.0:
+                out[i, 0] += extra * math.cos(out[i, 3])
+                out[i, 1] += extra * math.sin(out[i, 3])
+                out[i, 4] = 0.0
+
+    @_jit
+    def own_observation(state, ob, table, lengths, ds, nsamp, kmax, pidx, preview, leader_speed,
+                        inv, low, high, out):  # fmt: skip
+        """Own part of the observation; ``ob`` is the simulator's observables buffer
+        (kernels.OBS_FIELDS order), ``out`` (E, V, D) receives columns 0 .. own_dim-1."""
+        E, V = state.shape[0], state.shape[1]
+        P = preview.shape[0]
+        for e in range(E):
+            for v in range(V):
+                y = state[e, v]
+                o = ob[e, v]
+                p = pidx[e, v]
+                s = y[8]
+                col = out[e, v]
+                psi_e = o[5]
+                col[0], col[1] = o[3], o[4]
+                col[2], col[3], col[4] = math.sin(psi_e), math.cos(psi_e), psi_e
+                col[5], col[6], col[7], col[8] = o[6], y[4], y[5], y[6]
+                col[9], col[10] = o[0] - leader_speed, o[8]
+                length = lengths[p]
+                for j in range(P):
+                    sj = s + preview[j]
+                    sc = min(max(sj, 0.0), length)
+                    u = sc / ds[p]
+                    k = min(int(u), nsamp[p] - 2)
+                    i0 = p * kmax + k
+                    a = table[i0, 4]
+                    c = a + (u - k) * (table[i0 + 1, 4] - a)
+                    col[11 + j] = 0.0 if sj - sc != 0.0 else c
+                n = 11 + P
+                col[n] = o[7]
+                col[n + 1] = s / length
+                col[n + 2] = s
+                col[n + 3] = math.sin(y[3])
+                col[n + 4] = math.cos(y[3])
+                col[n + 5] = y[2]
+                for j in range(n + 6):
+                    col[j] = min(max(col[j] * inv[j], low[j]), high[j])
+
+    @_jit
+    def shared_observation(last_rx, last_value, time_s, others, message_scale, age_scale,
+                           age_bound, lane, start, out):  # fmt: skip
+        """Shared part: per other agent (value, age, never) then the lane, from column start."""
+        E, V = out.shape[0], out.shape[1]
+        K = others.shape[1]
+        for e in range(E):
+            for i in range(V):
+                col = out[e, i]
+                for k in range(K):
+                    j = others[i, k]
+                    rx = last_rx[e, j, i]
+                    never = rx == -np.inf
+                    c = start + 3 * k
+                    if never:
+                        col[c] = 0.0
+                        col[c + 1] = age_bound
+                        col[c + 2] = 1.0
+                    else:
+                        col[c] = min(max(last_value[e, j, i] / message_scale, -1.0), 1.0)
+                        col[c + 1] = min(max((time_s[e] - rx) / age_scale, 0.0), age_bound)
+                        col[c + 2] = 0.0
+                col[start + 3 * K] = lane[i, 0]
+                col[start + 3 * K + 1] = lane[i, 1]
+
+    @_jit
+    def formation(sigma1, pipe_idx, state, l0, d, alt, psi0, table, lengths, ds, nsamp, kmax,
+                  delta, dist, slot):  # fmt: skip
+        """Delta s, slot distance and slot position of every follower (see tasks.formation)."""
+        E, V = state.shape[0], state.shape[1]
+        for e in range(E):
+            p = pipe_idx[e]
+            length = lengths[p]
+            for v in range(1, V):
+                sigma = sigma1[e] - l0[v]
+                sc = min(max(sigma, 0.0), length)
+                u = sc / ds[p]
+                k = min(int(u), nsamp[p] - 2)
+                t = u - k
+                i0 = p * kmax + k
+                x = table[i0, 0] + t * (table[i0 + 1, 0] - table[i0, 0])
+                y = table[i0, 1] + t * (table[i0 + 1, 1] - table[i0, 1])
+                z = table[i0, 2] + t * (table[i0 + 1, 2] - table[i0, 2])
+                psi = table[i0, 3] + t * (table[i0 + 1, 3] - table[i0, 3])
+                extra = sigma - sc
+                if extra != 0.0:
+                    x += extra * math.cos(psi)
+                    y += extra * math.sin(psi)
+                g = sigma - d[v] * (psi - psi0[p])
+                delta[e, v] = g - state[e, v, 8]
+                sx = x - d[v] * math.sin(psi)
+                sy = y + d[v] * math.cos(psi)
+                sz = z - alt[v]
+                slot[e, v, 0], slot[e, v, 1], slot[e, v, 2] = sx, sy, sz
+                dx, dy, dz = state[e, v, 0] - sx, state[e, v, 1] - sy, state[e, v, 2] - sz
+                dist[e, v] = math.sqrt(dx * dx + dy * dy + dz * dz)
