@@ -15,7 +15,7 @@ import numpy as np
 from agents.controllers import CoordinationGains, PathFollowingGains
 from agents.fleet_controller import FleetController, FleetInputs
 from auv_envs.core import state as st
-from auv_envs.core.config import SimConfig
+from auv_envs.core.config import SimConfig, vehicle_names
 from auv_envs.core.simulator import Simulator
 
 #: per-vehicle series recorded at every step, in this order
@@ -36,11 +36,6 @@ class Trajectory:
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[name]
-
-
-def vehicle_names(n_vehicles: int) -> tuple[str, ...]:
-    """``("leader", "follower_1", ...)``: the names used in metrics, plots and environments."""
-    return ("leader",) + tuple(f"follower_{i}" for i in range(1, n_vehicles))
 
 
 def make_controller(

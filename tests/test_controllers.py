@@ -160,8 +160,8 @@ def test_follower_speed_law_saturates_and_zeroes_its_derivative() -> None:
     assert sat[0] and sat[-1] and not sat[3]
     np.testing.assert_array_equal(v_dot[sat], 0.0)
     assert v[3] == pytest.approx(1.0)  # no error, no curvature: the leader's speed
-    cmd = speed_command(np.array([1.0, 1.0, 1.9]), np.array([-50.0, 50.0, 0.0]), g)
-    np.testing.assert_allclose(cmd, [g.v_min, g.v_max, 1.9])
+    cmd = speed_command(np.array([1.0, 1.0, 1.4]), np.array([-50.0, 50.0, 0.0]), g)
+    np.testing.assert_allclose(cmd, [g.v_min, g.v_max, 1.4])  # 1.4 m/s: inside the bounds
 
 
 def test_coordination_error_is_zero_in_the_formation_slot() -> None:

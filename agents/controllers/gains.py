@@ -3,7 +3,10 @@
 Defaults are the paper's Section 5 values (k1 = 0.5, k2 = 0.1, k3 = 0.2, k_v = 3.0); the paper
 does not print theta_a and k_delta, we take theta_a = 0.8 rad, k_delta = 1 1/m (a published set
 for this law). Speed bounds: the followers' commanded speed is saturated to [v_min, v_max]
-(METHOD.md: without it the adaptation term alone spans +-3 m/s and a follower reverses).
+(METHOD.md: without it the adaptation term alone spans +-3 m/s and a follower reverses). The
+bounds are chosen for robustness from randomised starts: a follower that chases its slot at
+2 m/s with the yaw rate saturated can fall into a limit cycle around its lane (21 of 48 random
+starts with 5 m / 0.5 rad noise at v_max = 2 m/s, r_max = 10 deg/s; none at 1.5 m/s, 15 deg/s).
 """
 
 from __future__ import annotations
@@ -26,8 +29,8 @@ class PathFollowingGains:
     theta_a: float = 0.8  #: approach angle amplitude (rad), 0 < theta_a <= pi/2
     k_delta: float = 1.0  #: approach angle slope (1/m)
     v_min: float = 0.2  #: lowest commanded speed (m/s), > 0
-    v_max: float = 2.0  #: highest commanded speed (m/s)
-    r_max: float = math.radians(10.0)  #: yaw-rate command saturation (rad/s)
+    v_max: float = 1.5  #: highest commanded speed (m/s): REMUS-100 cruise speed
+    r_max: float = math.radians(15.0)  #: yaw-rate command saturation (rad/s), = the vehicle's
 
     def __post_init__(self) -> None:
         for name in ("k1", "k2", "k3", "k_delta"):

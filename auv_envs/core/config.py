@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -229,12 +229,12 @@ class SimConfig:
         return cls(**kw)
 
 
+def vehicle_names(n_vehicles: int) -> tuple[str, ...]:
+    """``("leader_0", "follower_1", ...)``: the names of the vehicles in environments, metrics
+    and plots (index 0 is the leader)."""
+    return ("leader_0",) + tuple(f"follower_{i}" for i in range(1, n_vehicles))
+
+
 def paper_config(**changes: Any) -> SimConfig:
     """The paper's Section 5 scenario (the defaults), with optional changes."""
     return SimConfig(**changes)
-
-
-def sequence_of(name: str, value: Sequence[float] | float, n: int) -> np.ndarray:
-    """Broadcast a scalar or length-n sequence to an (n,) array, naming ``name`` on error."""
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0 else None
-    return np.array(arr if arr is not None else _tuple(name, value, n))

@@ -122,7 +122,6 @@ class Simulator:
             parallel = E * V >= kernels.PARALLEL_THRESHOLD
             self._step_kernel = kernels.step_parallel if parallel else kernels.step_serial
             self._obs_kernel = kernels.observe_parallel if parallel else kernels.observe_serial
-            self._obs_buffer = np.zeros((E, V, len(kernels.OBS_FIELDS)))
 
     @property
     def model(self) -> VehicleModel:
@@ -282,6 +281,8 @@ class Simulator:
     def observables(self) -> Observables:
         """Derived quantities of the current state (computed once per step, then cached)."""
         if self._obs is None and self.backend == "numba":
+            # a fresh buffer each time: arrays handed out earlier (infos) are never overwritten
+            self._obs_buffer = np.empty((self.num_envs, self.n_vehicles, len(kernels.OBS_FIELDS)))
             b, out = self.bank, self._obs_buffer
             self._obs_kernel(
                 self.state, self.path_index, self.lateral_offsets, self.pipeline_bank.psi_start,

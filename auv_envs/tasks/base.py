@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from auv_envs.core import state as st
+from auv_envs.core.config import vehicle_names
 from auv_envs.core.simulator import Simulator
 from auv_envs.tasks.actions import ActionMap, check_actions
 from auv_envs.tasks.observations import (
@@ -81,7 +82,7 @@ class BaseTask:
         self.num_envs = self.sim.num_envs
         self.n_agents = self.sim.n_vehicles
         V = self.n_agents
-        self.agent_names = ("leader_0",) + tuple(f"follower_{i}" for i in range(1, V))
+        self.agent_names = vehicle_names(V)
         self.layout = ObservationLayout(
             self.sim,
             options.lost_distance_m,
@@ -149,7 +150,16 @@ class BaseTask:
         self._on_reset(mask)
         obs = self.layout.build(self.sim)
         zeros = np.zeros((self.num_envs, self.n_agents))
+        kept = None
+        if mask is not None and hasattr(self, "last_terms"):
+            keep = ~np.asarray(mask, dtype=bool)
+            kept = (keep, self.last_terms.copy(), self.last_delta_s.copy(),
+                    self.last_slot_xyz.copy())  # fmt: skip
         _, infos = self._rewards(zeros, None, np.zeros(self._action_shape))
+        if kept is not None:  # envs that did not reset keep the values of their last step
+            keep, terms, delta_s, slot = kept
+            self.last_terms[keep], self.last_delta_s[keep] = terms[keep], delta_s[keep]
+            self.last_slot_xyz[keep] = slot[keep]
         return obs, infos
 
     def step(self, actions: np.ndarray):
@@ -225,7 +235,8 @@ class BaseTask:
         else:
             progress = (y[..., st.S] - s_prev) * self._progress_scale
         motion = a[..., : self.action_map.command_dim]
-        bits = sim.channel.bits_sent if sim.channel is not None else np.zeros((E, V))
+        # a copy: the channel updates its arrays in place and infos must stay valid
+        bits = sim.channel.bits_sent.copy() if sim.channel is not None else np.zeros((E, V))
         terms = {
             "cross_track": -np.abs(o.y_e),
             "along_track": -np.abs(o.s_e),

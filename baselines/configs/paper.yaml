@@ -30,7 +30,7 @@ gains:
     theta_a: 0.8             # choice (a published set for this law)
     k_delta: 1.0             # choice (idem)
     v_min: 0.2               # choice: commanded speed saturation (METHOD.md)
-    v_max: 2.0               # choice
-    r_max: 0.17453292519943295  # choice: 10 deg/s yaw-rate command saturation
+    v_max: 1.5               # choice: REMUS-100 cruise speed
+    r_max: 0.2617993877991494   # choice: 15 deg/s yaw-rate command saturation (the vehicle's)
   coordination:
     k_v: 3.0                 # [paper]
