@@ -7,8 +7,11 @@
   ``action (act_dim,)``;
 * PettingZoo env (``formation_v0``, parallel or AEC): ``{agent: obs}`` -> ``{agent: action}``
   (in AEC, pass ``{agent: env.observe(agent)}`` of the agents to act for);
-* a batched task (``auv_envs.tasks``, ``num_envs >= 1``): ``obs (num_envs, n_agents, obs_dim)``
-  -> ``actions (num_envs, n_agents, act_dim)``.
+* a batched task (``auv_envs.tasks``, ``num_envs >= 1``) or ``FormationVectorEnv``:
+  ``obs (num_envs, n_agents, obs_dim)`` -> ``actions (num_envs, n_agents, act_dim)``;
+* a single-agent vector env (``gymnasium.make_vec(...)`` or the SB3 ``VecEnv`` of
+  ``auv_envs.vector``): ``obs (num_envs, obs_dim)`` -> ``actions (num_envs, act_dim)``, one
+  call for all scenarios.
 
 What it uses: the observation (:mod:`auv_envs.tasks.observations`: its exact components give
 s_e, y_e, psi_e, u, v, r, c_c, s and, for followers, the received leader arc length s_1 with its
@@ -199,4 +202,7 @@ class AnalyticPolicy:
             obs = np.asarray(observations, dtype=np.float64)
             return self.core.act(obs[None, None], self._agents)[0, 0]
         obs = np.asarray(observations, dtype=np.float64)
+        if obs.ndim == 2 and self._agents.shape[0] == 1:
+            # a single-agent vector env (Gymnasium VectorEnv or SB3 VecEnv): (N, D) -> (N, A)
+            return self.core.act(obs[:, None], self._agents)[:, 0]
         return self.core.act(obs, self._agents)

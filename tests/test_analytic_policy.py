@@ -144,3 +144,21 @@ def test_policy_rejects_bad_input():
         policy.act(dict(obs, stranger=obs["leader_0"]))
     with pytest.raises(ValueError):
         AnalyticPolicy(env, variant="magic")
+
+
+def test_policy_runs_batched_on_the_native_vector_env() -> None:
+    """One policy call per step drives every scenario of a Gymnasium vector env."""
+    import gymnasium as gym
+
+    import agents
+
+    envs = gym.make_vec("auv_envs/PipelineFollowing-v0", num_envs=8,
+                        vectorization_mode="vector_entry_point")  # fmt: skip
+    policy = agents.AnalyticPolicy(envs)
+    obs, _ = envs.reset(seed=3)
+    for _ in range(400):
+        act = policy.act(obs)
+        assert act.shape == (8, envs.single_action_space.shape[0])
+        obs, _, term, trunc, info = envs.step(act)
+        assert not term.any()
+    assert np.all(np.abs(info["cross_track_error"]) < 0.05)
