@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.controllers.gains import CoordinationGains, PathFollowingGains
-from auv_envs.core.geometry import PathTable
+from auv_envs.core.geometry import PathTable, along_path_map
 
 
 def predict_leader_arc_length(
@@ -40,10 +40,9 @@ def coordination_error(
     along_track_offset_m: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(Delta s_1n, c_c1)``: coordination error (m) and leader curvature at ``s_1 - l0``."""
-    sigma = s1 - along_track_offset_m
-    pt = leader_path.evaluate(sigma)
-    target = sigma - lateral_offset_m * (pt.psi - leader_path.psi[0])
-    return target - s_n, pt.curvature
+    sigma = np.asarray(s1 - along_track_offset_m, dtype=float)
+    target, curvature = along_path_map(leader_path, sigma, lateral_offset_m, with_curvature=True)
+    return target - s_n, curvature
 
 
 def follower_desired_speed(

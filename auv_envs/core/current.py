@@ -32,12 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from auv_envs.core.validation import check_finite
+
 __all__ = ["CurrentConfig", "OceanCurrent", "gauss_markov_step"]
-
-
-def _require_finite(name: str, value: float) -> None:
-    if not math.isfinite(value):
-        raise ValueError(f"CurrentConfig.{name} must be a finite number, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -72,7 +69,7 @@ class CurrentConfig:
             "mean_direction_rad",
             "direction_std_rad",
         ):
-            _require_finite(name, getattr(self, name))
+            check_finite(f"CurrentConfig.{name}", getattr(self, name))
         for name in ("speed_std_mps", "min_speed_mps", "direction_std_rad"):
             value = getattr(self, name)
             if value < 0.0:

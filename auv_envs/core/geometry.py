@@ -75,7 +75,11 @@ class PathTable:
 
     def evaluate(self, s: np.ndarray | float) -> PathPoint:
         """Evaluate the path at arc lengths ``s`` (any shape); see :meth:`PathBank.lookup`."""
-        return PathBank([self]).lookup(np.zeros(np.shape(s), dtype=np.intp), np.asarray(s))
+        bank = self.__dict__.get("_bank")
+        if bank is None:  # built once, cached on the (frozen) table
+            bank = PathBank([self])
+            object.__setattr__(self, "_bank", bank)
+        return bank.lookup(np.zeros(np.shape(s), dtype=np.intp), np.asarray(s))
 
     def min_radius_of_curvature(self) -> float:
         """Smallest radius of curvature 1/max|c_c| along the path (m); inf for a straight line."""
@@ -303,15 +307,21 @@ def offset_table(
     return PathTable(ds, x, y, pt.z - altitude_m, pt.psi, curvature, sigma, d)
 
 
-def along_path_map(base: PathTable, s_base: np.ndarray, lateral_offset_m: np.ndarray) -> np.ndarray:
+def along_path_map(
+    base: PathTable,
+    s_base: np.ndarray,
+    lateral_offset_m: np.ndarray,
+    with_curvature: bool = False,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Map base-path arc lengths onto offset paths: ``s_n = s - d (psi_F(s) - psi_F(0))`` (m).
 
     This is the paper's generalised along-path length (its eq. 13, with the integral of
     ``c_c s'`` written as a change of tangent angle). ``lateral_offset_m`` broadcasts with
-    ``s_base``.
+    ``s_base``. With ``with_curvature`` also returns the base path's curvature at ``s_base``.
     """
-    psi = base.evaluate(s_base).psi
-    return np.asarray(s_base) - np.asarray(lateral_offset_m) * (psi - base.psi[0])
+    pt = base.evaluate(s_base)
+    s_n = np.asarray(s_base) - np.asarray(lateral_offset_m) * (pt.psi - base.psi[0])
+    return (s_n, pt.curvature) if with_curvature else s_n
 
 
 class PathBank:
