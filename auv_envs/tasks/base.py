@@ -233,7 +233,8 @@ class BaseTask:
         if s_prev is None:
             progress = zeros
         else:
-            progress = (y[..., st.S] - s_prev) * self._progress_scale
+            # capped at 1 (the nominal speed): flying faster than the mission earns nothing
+            progress = np.minimum((y[..., st.S] - s_prev) * self._progress_scale, 1.0)
         motion = a[..., : self.action_map.command_dim]
         # a copy: the channel updates its arrays in place and infos must stay valid
         bits = sim.channel.bits_sent.copy() if sim.channel is not None else np.zeros((E, V))

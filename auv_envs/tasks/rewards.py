@@ -13,7 +13,8 @@ term               value                                                        
 ``speed``          ``-|v_t - v_lane|`` (m/s), ``v_lane = v_1^d (1 - d c_c1)``     all
                    ``= v_1^d / (1 + d c_c,n)``: the speed that keeps the formation
 ``control_effort`` ``-mean(a_motion^2)`` over the clipped motion components      all
-``progress``       ``(s(t+dt) - s(t)) / (v_1^d dt)``: about 1 at the nominal speed all
+``progress``       ``min(1, (s(t+dt) - s(t)) / (v_1^d dt))``: 1 at the mission   all
+                   speed and above it (so speeding earns nothing)
 ``formation``      ``-|Delta s|`` (m), ``Delta s = g_n(s_1 - l0) - s_n``; 0 leader  formation
 ``slot``           ``-||q_n - P_n(g_n(s_1 - l0))||`` (m) 3-D distance to the slot   formation
 ``bits``           ``-bits_sent / (bandwidth_bps * dt)``: share of the budget used  formation

@@ -1,0 +1,253 @@
+"""A policy trained by ``train.train_sb3``, with the interface of :class:`agents.AnalyticPolicy`.
+
+``policy = TrainedPolicy.load(run_dir_or_model_zip, env, device="cpu")`` reads ``model.zip``
+and the ``config.yaml`` saved next to it (the env kind, the algorithm, the analytic roles), then
+``policy.reset(seed=...)`` and ``actions = policy.act(observations)``, deterministic:
+
+* Gymnasium env (``PipelineFollowing-v0``, ``FormationFollower-v0``, wrapped or not):
+  ``obs (obs_dim,)`` -> ``action (act_dim,)``, or a batch ``(N, obs_dim)`` -> ``(N, act_dim)``;
+* SB3 ``VecEnv`` / Gymnasium ``VectorEnv`` of those (or ``FormationSB3VecEnv``, whose slots are
+  followers): ``(num_envs, obs_dim)`` -> ``(num_envs, act_dim)``;
+* PettingZoo ``formation_v0`` (parallel or AEC): ``{agent: obs}`` -> ``{agent: action}``. The
+  model drives the agents it was trained for and :class:`agents.AnalyticPolicy` the others: a
+  ``formation_shared`` model (parameter sharing over followers) every follower, the leader then
+  flying the analytic law (``env.leader_variant`` of the config); a ``formation_follower`` model
+  its learner (``env.options.learner``, default 1), the other vehicles flying the analytic law
+  of its ``reference_variant`` (default ``"feedforward"``), as in training;
+* a batched task of :mod:`auv_envs.tasks` or a ``FormationVectorEnv``: ``(E, V, obs_dim)`` ->
+  ``(E, V, act_dim)``, agents routed as for PettingZoo.
+
+The env's per-agent observation and action spaces must equal the model's (shape and bounds):
+otherwise ``ValueError`` names the differing observation components (e.g. a model trained at
+the kinematic level on a ``vehicle_model="dynamic"`` env, or a single-vehicle model on the
+formation). Actions are float64, within ``[-1, 1]``.
+
+Importing this module imports neither torch nor stable_baselines3; :meth:`TrainedPolicy.load`
+does.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+__all__ = ["TrainedPolicy", "resolve_run_paths"]
+
+_DEFAULT_REFERENCE = "feedforward"  # FormationFollowerOptions.reference_variant
+
+
+def resolve_run_paths(path: str | Path) -> tuple[Path, Path]:
+    """``(model.zip, config.yaml)`` of a run folder or of a model file (config next to it)."""
+    p = Path(path)
+    model = p / "model.zip" if p.is_dir() else p
+    if not model.is_file() and model.suffix != ".zip":
+        model = model.with_suffix(".zip")
+    if not model.is_file():
+        raise FileNotFoundError(f"no trained model at {p} (expected a run folder or model.zip)")
+    config = model.parent / "config.yaml"
+    if not config.is_file():
+        raise FileNotFoundError(
+            f"no config.yaml next to {model}: TrainedPolicy needs the training config to know "
+            "the env kind and the analytic roles"
+        )
+    return model, config
+
+
+def _task_of(env) -> Any:
+    base = getattr(env, "unwrapped", env)
+    task = getattr(base, "task", None)
+    if task is None and hasattr(base, "vector_env"):  # FormationSB3VecEnv
+        task = base.vector_env.task
+    if task is None and hasattr(base, "venv"):  # an SB3 VecEnvWrapper
+        return _task_of(base.venv)
+    return task if task is not None else base
+
+
+def _is_pettingzoo(env) -> bool:
+    import gymnasium
+
+    base = getattr(env, "unwrapped", env)
+    return hasattr(base, "possible_agents") and not isinstance(base, gymnasium.Env)
+
+
+def _is_vector(env) -> bool:
+    import gymnasium
+
+    if isinstance(env, gymnasium.vector.VectorEnv):
+        return True
+    return hasattr(env, "step_async") and hasattr(env, "num_envs")  # SB3 VecEnv
+
+
+class TrainedPolicy:
+    """A trained SB3 model acting in an auv_envs environment (see the module docstring).
+
+    Build with :meth:`load`; or directly from a live ``model`` and the training ``config`` dict
+    (``train.config.resolve_config``), as the training program does for its evaluations.
+    """
+
+    def __init__(self, model, env, config: dict[str, Any]):
+        import gymnasium
+
+        self.model = model
+        self.config = config
+        env_cfg = config.get("env") or {}
+        self.kind = env_cfg.get("kind")
+        if self.kind not in ("pipeline", "formation_follower", "formation_shared"):
+            raise ValueError(f"config env.kind must name a trained env kind, got {self.kind!r}")
+        self.algo = (config.get("algo") or {}).get("name")
+        self.seed: int | None = None
+        self._analytic = None
+        options = env_cfg.get("options") or {}
+        self._task = _task_of(env)
+        if _is_pettingzoo(env):
+            self._mode = "dict"
+            self._names = tuple(getattr(env, "unwrapped", env).possible_agents)
+        elif _is_vector(env):
+            self._mode, self._names = "vector", ()
+        elif isinstance(getattr(env, "unwrapped", env), gymnasium.Env):
+            self._mode, self._names = "single", ()
+        elif hasattr(env, "agent_names") and hasattr(self._task, "layout"):
+            self._mode, self._names = "batch", tuple(env.agent_names)
+        else:
+            raise TypeError(f"TrainedPolicy needs an auv_envs environment or task, got {env!r}")
+        self._mine = self._model_agents(options)
+        if self._mode in ("dict", "batch") and len(self._mine) < len(self._names):
+            from agents.analytic_policy import AnalyticPolicy
+
+            variant = (
+                env_cfg.get("leader_variant", "paper")
+                if self.kind == "formation_shared"
+                else options.get("reference_variant", _DEFAULT_REFERENCE)
+            )
+            self._analytic = AnalyticPolicy(env, variant=variant)
+        self._check_spaces(env)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def load(cls, path: str | Path, env, device: str = "cpu") -> TrainedPolicy:
+        """Load ``model.zip`` and ``config.yaml`` of a run folder (or a model file) for ``env``."""
+        model_path, config_path = resolve_run_paths(path)
+        config = yaml.safe_load(config_path.read_text()) or {}
+        name = str((config.get("algo") or {}).get("name", "")).upper()
+        import stable_baselines3 as sb3
+
+        if name not in ("PPO", "SAC"):
+            raise ValueError(f"{config_path}: algo.name must be PPO or SAC, got {name!r}")
+        model = getattr(sb3, name).load(str(model_path), device=device)
+        return cls(model, env, config)
+
+    def _model_agents(self, options: dict[str, Any]) -> tuple[int, ...]:
+        """Indices (into the env's agents) of the agents the model drives (all: ``()`` names)."""
+        names = self._names
+        if len(names) <= 1:
+            return tuple(range(len(names)))
+        if self.kind == "pipeline":
+            raise ValueError(
+                f"a model trained on env kind 'pipeline' drives one vehicle; this env has the "
+                f"agents {list(names)} (use a formation_shared or formation_follower run)"
+            )
+        if self.kind == "formation_shared":
+            return tuple(i for i, n in enumerate(names) if n.startswith("follower"))
+        learner = f"follower_{int(options.get('learner', 1))}"
+        if learner not in names:
+            raise ValueError(f"the model's learner {learner!r} is not an agent of {list(names)}")
+        return (names.index(learner),)
+
+    # ------------------------------------------------------------------ checks
+    def _env_spaces(self, env) -> tuple[Any, Any]:
+        """The per-agent observation and action spaces of the model's agents in ``env``."""
+        from gymnasium import spaces
+
+        if self._mode == "dict":
+            base = getattr(env, "unwrapped", env)
+            name = self._names[self._mine[0]]
+            return base.observation_space(name), base.action_space(name)
+        if self._mode == "vector" or self._mode == "batch":
+            if hasattr(env, "single_observation_space"):
+                return env.single_observation_space, env.single_action_space
+            if self._mode == "vector":
+                return env.observation_space, env.action_space
+            t = self._task
+            obs = spaces.Box(t.obs_low, t.obs_high, dtype=np.float64)
+            return obs, spaces.Box(-1.0, 1.0, shape=(t.act_dim,), dtype=np.float32)
+        return env.observation_space, env.action_space
+
+    def _check_spaces(self, env) -> None:
+        obs_space, act_space = self._env_spaces(env)
+        m_obs, m_act = self.model.observation_space, self.model.action_space
+        who = f"the {self.algo} model (trained on env kind {self.kind!r})"
+        if tuple(m_obs.shape) != tuple(obs_space.shape):
+            raise ValueError(
+                f"observation space mismatch: {who} expects observations of shape "
+                f"{tuple(m_obs.shape)}, the env gives {tuple(obs_space.shape)} (different env "
+                "kind, curvature preview or fleet?)"
+            )
+        if tuple(m_act.shape) != tuple(act_space.shape):
+            raise ValueError(
+                f"action space mismatch: {who} outputs actions of shape {tuple(m_act.shape)}, "
+                f"the env takes {tuple(act_space.shape)} (different vehicle_model, transmit_gate "
+                "or message_mode?)"
+            )
+        bad = np.flatnonzero(
+            (np.asarray(m_obs.low) != np.asarray(obs_space.low))
+            | (np.asarray(m_obs.high) != np.asarray(obs_space.high))
+        )
+        if bad.size:
+            names = getattr(getattr(self._task, "layout", None), "names", None)
+            which = [names[i] if names else int(i) for i in bad]
+            raise ValueError(
+                f"observation space mismatch: the bounds of components {which} differ between "
+                f"{who} and the env (different lost_distance_m?)"
+            )
+        if not (
+            np.all(np.asarray(act_space.low) == -1) and np.all(np.asarray(act_space.high) == 1)
+        ):
+            raise ValueError("the env's action space must be Box(-1, 1) (an auv_envs env)")
+
+    # ------------------------------------------------------------------ policy api
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode (the policy is deterministic and stateless; ``seed`` is kept)."""
+        self.seed = seed
+        if self._analytic is not None:
+            self._analytic.reset(seed)
+
+    def predict(self, obs: np.ndarray) -> np.ndarray:
+        """The model's deterministic actions for ``obs (..., obs_dim)`` (float64)."""
+        obs = np.asarray(obs, dtype=np.float64)
+        lead = obs.shape[:-1]
+        flat = obs.reshape(-1, obs.shape[-1])
+        act, _ = self.model.predict(flat, deterministic=True)
+        act = np.clip(np.asarray(act, dtype=np.float64), -1.0, 1.0)
+        return act.reshape(lead + act.shape[-1:])
+
+    def act(self, observations):
+        """Actions for ``observations`` (array or dict, see the module docstring)."""
+        if self._mode == "dict":
+            if not isinstance(observations, dict):
+                raise TypeError("observations must be a dict {agent: obs} for a PettingZoo env")
+            unknown = sorted(set(observations) - set(self._names))
+            if unknown:
+                raise ValueError(f"unknown agent(s) {unknown}; possible: {list(self._names)}")
+            mine = [self._names[i] for i in self._mine if self._names[i] in observations]
+            out: dict[str, np.ndarray] = {}
+            if mine:
+                acts = self.predict(np.stack([observations[n] for n in mine]))
+                out.update(zip(mine, acts, strict=True))
+            others = {n: o for n, o in observations.items() if n not in out}
+            if others:
+                out.update(self._analytic.act(others))
+            return {n: out[n] for n in observations}
+        obs = np.asarray(observations, dtype=np.float64)
+        if self._mode != "batch" or self._analytic is None:
+            return self.predict(obs)
+        if obs.ndim != 3 or obs.shape[1] != len(self._names):
+            raise ValueError(
+                f"observations must be (num_envs, {len(self._names)}, obs_dim), got {obs.shape}"
+            )
+        acts = self._analytic.act(obs)
+        mine = list(self._mine)
+        acts[:, mine] = self.predict(obs[:, mine])
+        return acts

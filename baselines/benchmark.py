@@ -1,0 +1,398 @@
+"""Benchmark trained agents against the paper's analytic controller on the same seeded scenarios.
+
+Every scenario of the YAML config (default ``baselines/configs/benchmark.yaml``) is a single-AUV
+(``env: pipeline``, PipelineFollowing-v0) or a formation (``env: formation``, formation_v0)
+mission with its env options. Each policy flies the same episodes (episode ``i`` of a scenario
+from seed ``seed + i``), all episodes of a scenario in one batched task:
+
+* the analytic controller, each speed-law variant of ``variants`` (the variants differ in the
+  followers' speed law only, so they coincide on the single AUV);
+* each trained run of ``--runs`` (or ``runs:``; folders written by ``train.train_sb3``), on the
+  scenarios of its env: a ``pipeline`` run on the single-AUV ones, a ``formation_shared`` run
+  (followers from the model, leader analytic) or a ``formation_follower`` run (its learner from
+  the model, the other vehicles analytic) on the formation ones. A run whose observation or
+  action space does not fit a scenario is skipped with a warning.
+
+Metrics per policy and scenario (:mod:`train.evaluation`, SI units): mean return (the vehicle's;
+for the formation the mean over the followers), mean and max |y_e| (all vehicles), mean and final
+|Delta s| (followers), share of episodes lost, time to settle (and share settled). Writes into
+``--out``: ``results.csv``, ``results.md`` (markdown table), ``metrics.png`` (grouped bars),
+``trajectories_<scenario>.png`` (top view of episode 0 for every policy) and ``config.yaml``
+(the resolved config). Without runs it benchmarks the analytic variants only (fast, no torch).
+
+Example::
+
+    python -m baselines.benchmark --out results/benchmark --runs runs/ppo_pipeline
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.config_files import CONFIG_DIR, check_keys, load_yaml, save_yaml
+
+TOP_KEYS = {"episodes", "seed", "variants", "runs", "settling", "scenarios", "device"}
+SCENARIO_KEYS = {"name", "env", "options", "episodes"}
+SETTLING_KEYS = {"path_error_m", "heading_error_rad", "delta_s_m"}
+ENVS = ("pipeline", "formation")
+#: env kind of a training run -> the benchmark env it flies in
+RUN_ENV = {
+    "pipeline": "pipeline",
+    "formation_shared": "formation",
+    "formation_follower": "formation",
+}
+METRICS = (
+    ("mean_return", "mean return", "{:.1f}"),
+    ("mean_abs_y_e_m", "mean abs y_e (m)", "{:.3g}"),
+    ("max_abs_y_e_m", "max abs y_e (m)", "{:.3g}"),
+    ("mean_abs_delta_s_m", "mean abs Delta s (m)", "{:.3g}"),
+    ("final_abs_delta_s_m", "final abs Delta s (m)", "{:.3g}"),
+    ("lost_frac", "lost", "{:.0%}"),
+    ("settle_time_s", "settle time (s)", "{:.1f}"),
+    ("settled_frac", "settled", "{:.0%}"),
+    ("mean_length_s", "length (s)", "{:.0f}"),
+)
+CSV_FIELDS = ("scenario", "env", "policy", "episodes", *(m for m, _, _ in METRICS), "wall_s")
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        prog="python -m baselines.benchmark",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--config", type=Path, default=CONFIG_DIR / "benchmark.yaml", help="YAML config")
+    p.add_argument("--out", type=Path, required=True, help="output directory (created)")
+    p.add_argument("--runs", type=Path, nargs="*", default=None,
+                   help="training run folders (override the config's runs)")  # fmt: skip
+    p.add_argument("--episodes", type=int, default=None,
+                   help="episodes of every scenario (overrides the config)")  # fmt: skip
+    p.add_argument("--scenarios", nargs="*", default=None, help="only these scenario names")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    return p.parse_args(argv)
+
+
+# ---------------------------------------------------------------------- config
+def _int(name: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return value
+
+
+def resolve_config(raw: dict[str, Any], args: argparse.Namespace | None = None) -> dict[str, Any]:
+    """The validated benchmark config with defaults and command-line overrides filled in."""
+    from train.config import check_env_options
+    from train.evaluation import DEFAULT_SETTLING
+
+    cfg = dict(raw)
+    check_keys("top level", cfg, TOP_KEYS)
+    out: dict[str, Any] = {
+        "episodes": _int("episodes", cfg.get("episodes", 8), 1),
+        "seed": _int("seed", cfg.get("seed", 20_000), 0),
+        "variants": list(cfg.get("variants", ["paper", "feedforward"])),
+        "runs": [str(r) for r in (cfg.get("runs") or [])],
+        "device": str(cfg.get("device", "cpu")),
+    }
+    bad = [v for v in out["variants"] if v not in ("paper", "feedforward")]
+    if bad:
+        raise ValueError(
+            f"variants: unknown analytic variant(s) {bad}; accepted: paper, feedforward"
+        )
+    settling = dict(cfg.get("settling") or {})
+    check_keys("settling", settling, SETTLING_KEYS)
+    out["settling"] = {**DEFAULT_SETTLING, **settling}
+    if args is not None and args.runs is not None:
+        out["runs"] = [str(r) for r in args.runs]
+    if args is not None and args.episodes is not None:
+        out["episodes"] = _int("--episodes", args.episodes, 1)
+    scenarios = cfg.get("scenarios")
+    if not isinstance(scenarios, list) or not scenarios:
+        raise ValueError("'scenarios' must be a non-empty list of {name, env, options}")
+    names: set[str] = set()
+    out["scenarios"] = []
+    for k, sc in enumerate(scenarios):
+        where = f"scenarios[{k}]"
+        if not isinstance(sc, dict):
+            raise ValueError(f"{where} must be a mapping, got {type(sc).__name__}")
+        check_keys(where, sc, SCENARIO_KEYS)
+        name = sc.get("name")
+        if not isinstance(name, str) or not name or not name.replace("_", "").isalnum():
+            raise ValueError(f"{where}.name must be a word (letters, digits, _), got {name!r}")
+        if name in names:
+            raise ValueError(f"{where}: duplicate scenario name {name!r}")
+        names.add(name)
+        if sc.get("env") not in ENVS:
+            raise ValueError(
+                f"{where} ({name}).env must be one of {list(ENVS)}, got {sc.get('env')!r}"
+            )
+        options = dict(sc.get("options") or {})
+        kind = "pipeline" if sc["env"] == "pipeline" else "formation_shared"
+        check_env_options(kind, options, f"{where} ({name}).options")
+        episodes = sc.get("episodes", out["episodes"])
+        if args is not None and args.episodes is not None:
+            episodes = out["episodes"]
+        out["scenarios"].append(
+            {"name": name, "env": sc["env"], "options": options,
+             "episodes": _int(f"{where}.episodes", episodes, 1)}
+        )  # fmt: skip
+    if args is not None and args.scenarios:
+        unknown = sorted(set(args.scenarios) - names)
+        if unknown:
+            raise ValueError(f"--scenarios: unknown scenario(s) {unknown}; known: {sorted(names)}")
+        out["scenarios"] = [s for s in out["scenarios"] if s["name"] in args.scenarios]
+    return out
+
+
+# ---------------------------------------------------------------------- policies
+@dataclass
+class PolicySpec:
+    """A named policy: ``make(task)`` builds it for a scenario's task; ``env``: where it flies
+    (None: everywhere)."""
+
+    name: str
+    make: Callable[[Any], Any]
+    env: str | None = None
+
+
+def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
+    """The analytic variants, then one spec per trained run (loaded lazily per scenario)."""
+    import yaml
+
+    from agents import AnalyticPolicy
+
+    specs = [
+        PolicySpec(f"analytic_{v}", lambda task, v=v: AnalyticPolicy(task, variant=v))
+        for v in cfg["variants"]
+    ]
+    used = {s.name for s in specs}
+    if cfg["runs"]:
+        import torch
+
+        torch.set_num_threads(1)  # small nets, small batches: threads only contend (2-3x slower)
+    for run in cfg["runs"]:
+        from agents.trained import TrainedPolicy, resolve_run_paths
+
+        model_path, config_path = resolve_run_paths(run)
+        run_cfg = yaml.safe_load(config_path.read_text()) or {}
+        kind = (run_cfg.get("env") or {}).get("kind")
+        if kind not in RUN_ENV:
+            raise ValueError(f"{config_path}: env.kind {kind!r} is not a trained env kind")
+        name = model_path.parent.name or "trained"
+        base, k = name, 2
+        while name in used:
+            name, k = f"{base}_{k}", k + 1
+        used.add(name)
+        specs.append(
+            PolicySpec(
+                name,
+                lambda task, p=model_path: TrainedPolicy.load(p, task, device=cfg["device"]),
+                RUN_ENV[kind],
+            )
+        )
+    return specs
+
+
+def make_task(env: str, num_envs: int, options: dict[str, Any]):
+    """The batched task of a scenario (``num_envs`` episodes at once)."""
+    from train.envs import make_eval_task
+
+    return make_eval_task("pipeline" if env == "pipeline" else "formation", num_envs, options)
+
+
+# ---------------------------------------------------------------------- running
+def run(cfg: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, dict], list[str]]:
+    """Every (scenario, policy); returns the result rows, the rollouts by scenario and policy
+    (for the trajectory plots) and the skip notes."""
+    from tqdm import tqdm
+
+    from train.evaluation import episode_metrics, run_episodes
+
+    specs = policy_specs(cfg)
+    jobs = [(sc, sp) for sc in cfg["scenarios"] for sp in specs if sp.env in (None, sc["env"])]
+    rows: list[dict[str, Any]] = []
+    rollouts: dict[str, dict] = {sc["name"]: {} for sc in cfg["scenarios"]}
+    notes: list[str] = []
+    bar = tqdm(jobs, desc="benchmark", unit="run", file=sys.stderr)
+    for sc, sp in bar:
+        bar.set_postfix_str(f"{sc['name']} / {sp.name}")
+        t0 = time.perf_counter()
+        task = make_task(sc["env"], sc["episodes"], sc["options"])
+        try:
+            policy = sp.make(task)
+        except ValueError as e:
+            note = f"{sp.name} skipped on {sc['name']}: {e}"
+            warnings.warn(note, stacklevel=1)
+            notes.append(note)
+            continue
+        seeds = cfg["seed"] + np.arange(sc["episodes"])
+        ro = run_episodes(task, policy, seeds)
+        agents = np.arange(1, task.n_agents) if sc["env"] == "formation" else None
+        m = episode_metrics(ro, agents, cfg["settling"])
+        rows.append(
+            {"scenario": sc["name"], "env": sc["env"], "policy": sp.name, **m,
+             "wall_s": time.perf_counter() - t0}
+        )  # fmt: skip
+        rollouts[sc["name"]][sp.name] = ro
+    return rows, rollouts, notes
+
+
+# ---------------------------------------------------------------------- outputs
+def _fmt(fmt: str, v: Any) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if isinstance(v, float) and math.isinf(v):
+        return "inf"
+    return fmt.format(v)
+
+
+def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(CSV_FIELDS)
+        for r in rows:
+            w.writerow([r[k] if isinstance(r[k], str) else f"{r[k]:.6g}" for k in CSV_FIELDS])
+
+
+def _md_label(label: str, bar: str = "\\|") -> str:
+    """``"mean abs y_e (m)"`` -> ``"mean |y_e| (m)"`` (``bar`` escaped for markdown tables)."""
+    if "abs " not in label:
+        return label
+    head, _, rest = label.partition("abs ")
+    name, _, unit = rest.partition(" (")
+    return f"{head}{bar}{name}{bar}" + (f" ({unit}" if unit else "")
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    """The results as one markdown table (``-``: not applicable or never reached)."""
+    head = ["scenario", "policy", *(_md_label(label) for _, label, _ in METRICS)]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [r["scenario"], r["policy"], *(_fmt(f, r[k]) for k, _, f in METRICS)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_markdown(cfg: dict[str, Any], rows: list[dict[str, Any]], notes: list[str], path: Path):
+    st = cfg["settling"]
+    text = [
+        "# Benchmark: trained agents vs the analytic controller",
+        "",
+        f"Same seeded episodes for every policy (episode i from seed {cfg['seed']} + i). "
+        "Return: the vehicle's (pipeline) or the followers' mean (formation), under the "
+        "scenario's reward (the env's default weights unless the scenario sets reward_weights). "
+        f"Settled: |s_e|, |y_e| <= {st['path_error_m']} m, |psi_e| <= "
+        f"{st['heading_error_rad']} rad and |Delta s| <= {st['delta_s_m']} m from then on; "
+        "the settle time is the mean over the settled episodes.",
+        "",
+        markdown_table(rows),
+        "",
+    ]
+    text += [f"- {n}" for n in notes]
+    path.write_text("\n".join(text) + "\n")
+
+
+def plot_metrics(rows: list[dict[str, Any]], path: Path) -> None:
+    """Grouped bars: one panel per metric, scenarios on x, one bar per policy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    by = {(r["scenario"], r["policy"]): r for r in rows}
+    fig, axes = plt.subplots(2, 4, figsize=(17, 7.5))  # the first 8 metrics (not the length)
+    width = 0.8 / max(len(policies), 1)
+    x = np.arange(len(scenarios))
+    log_metrics = {"mean_abs_y_e_m", "max_abs_y_e_m", "mean_abs_delta_s_m", "final_abs_delta_s_m"}
+    for ax, (key, label, _) in zip(axes.flat, METRICS, strict=False):
+        any_bar = False
+        for j, pol in enumerate(policies):
+            vals = np.array([by.get((s, pol), {}).get(key, np.nan) for s in scenarios], float)
+            vals[~np.isfinite(vals)] = np.nan
+            if key in log_metrics:
+                vals[vals <= 0] = np.nan
+            any_bar |= bool(np.isfinite(vals).any())
+            ax.bar(x + (j - (len(policies) - 1) / 2) * width, vals, width, label=pol)
+        if key in log_metrics and any_bar:
+            ax.set_yscale("log")
+        ax.set_title(_md_label(label, "|"))
+        ax.set_xticks(x, scenarios, rotation=30, ha="right", fontsize=7)
+        ax.grid(axis="y", alpha=0.3)
+    axes.flat[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_trajectories(name: str, rollouts: dict[str, Any], path: Path) -> None:
+    """Top view (x east, y north) of episode 0 of every policy: pipeline and vehicle paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from auv_envs.render import VEHICLE_COLORS
+
+    n = len(rollouts)
+    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 5.0), squeeze=False)
+    for ax, (pol, ro) in zip(axes[0], rollouts.items(), strict=True):
+        ax.plot(*ro.pipeline_xy.T, color="#8c7b6b", lw=3, alpha=0.5, label="pipeline")
+        for i in range(ro.xy.shape[1]):
+            c = VEHICLE_COLORS[i % len(VEHICLE_COLORS)]
+            vname = ro.vehicle_names[i] if i < len(ro.vehicle_names) else f"vehicle {i}"
+            ax.plot(*ro.xy[:, i].T, color=c, lw=1.2, label=vname)
+            ax.plot(*ro.xy[0, i], "o", color=c, ms=4)
+            ax.plot(*ro.xy[-1, i], "x", color=c, ms=6)
+        lost = " (lost)" if ro.lost[0] else ""
+        ax.set_title(f"{pol}: {ro.lengths[0] * ro.dt_s:.0f} s{lost}", fontsize=10)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x east (m)")
+        ax.set_ylabel("y north (m)")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7, loc="best")
+    fig.suptitle(f"{name}: episode 0 (seed {int(next(iter(rollouts.values())).seeds[0])})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        cfg = resolve_config(load_yaml(args.config), args)
+    except (FileNotFoundError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    save_yaml(cfg, args.out / "config.yaml")
+    t0 = time.perf_counter()
+    rows, rollouts, notes = run(cfg)
+    write_csv(rows, args.out / "results.csv")
+    write_markdown(cfg, rows, notes, args.out / "results.md")
+    if not args.no_plots and rows:
+        plot_metrics(rows, args.out / "metrics.png")
+        for name, ros in rollouts.items():
+            if ros:
+                plot_trajectories(name, ros, args.out / f"trajectories_{name}.png")
+    print(markdown_table(rows))
+    for n in notes:
+        print(f"note: {n}")
+    print(f"benchmark took {time.perf_counter() - t0:.1f} s; wrote results.csv, results.md, "
+          f"plots and config.yaml to {args.out}")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,60 @@
+# Trained agents vs the paper's analytic controller, on the same seeded episodes.
+# Keys: baselines/benchmark.py. Units SI; x east, y north, depth positive down; angles in rad.
+episodes: 8                  # per scenario (a scenario may set its own); --episodes overrides all
+seed: 20000                  # episode i of every scenario starts from seed 20000 + i, all policies
+variants: [paper, feedforward]   # analytic speed laws (they differ for the followers only)
+runs: []                     # training run folders (train.train_sb3 --out); --runs overrides
+device: cpu
+settling:                    # settled: all of these hold until the episode's end
+  path_error_m: 0.25         # |s_e|, |y_e| (looser than the paper reproduction's 0.05 m so that
+  heading_error_rad: 0.1     #   a learned policy's steady-state ripple can count as settled)
+  delta_s_m: 0.25            # |Delta s| of every follower
+scenarios:
+  # ---- one AUV (PipelineFollowing-v0) ----
+  - name: pipeline_paper     # the paper's leader alone: its initial state, the paper pipeline
+    env: pipeline
+    episodes: 1              # deterministic: no start noise, no current
+    options:
+      pipeline: paper
+      episode_length_s: 300.0
+      start: {positions_m: [[30.0, -30.0, 5.0]], headings_rad: 0.0, speed_mps: 0.1}
+  - name: pipeline_s_curve_current   # S-curve in a 0.3 m/s current flowing north (Gauss-Markov)
+    env: pipeline
+    options:
+      pipeline: s_curve
+      episode_length_s: 200.0
+      current: {mean_speed_mps: 0.3, speed_std_mps: 0.05, mean_direction_rad: 1.5707963,
+                direction_std_rad: 0.2, time_constant_s: 60.0}
+  - name: pipeline_random_start      # any built-in pipeline, wide start noise
+    env: pipeline
+    options:
+      pipeline: random
+      episode_length_s: 120.0
+      position_noise_m: 10.0
+      heading_noise_rad: 1.0
+  # ---- the formation (formation_v0: leader + 2 followers over the acoustic channel) ----
+  - name: formation_paper    # the paper's Section 5 (300 s, deterministic)
+    env: formation
+    episodes: 1
+    options: {}
+  - name: formation_s_curve_current
+    env: formation
+    options:
+      pipeline: s_curve
+      episode_length_s: 200.0
+      position_noise_m: 3.0  # around the formation slots at 20 m along the pipeline
+      heading_noise_rad: 0.3
+      current: {mean_speed_mps: 0.3, speed_std_mps: 0.05, mean_direction_rad: 1.5707963,
+                direction_std_rad: 0.2, time_constant_s: 60.0}
+  - name: formation_degraded_channel # 1 Hz broadcast, 20 % Bernoulli loss, range delay, 40 bit/s
+    env: formation
+    options:
+      broadcast_period_s: 1.0
+      channel: {message_bits: 32, bandwidth_bps: 40.0, loss_model: bernoulli,
+                loss_probability: 0.2, propagation_delay: true}
+  - name: formation_random_start     # the paper's mission from noisy initial states
+    env: formation
+    options:
+      position_noise_m: 5.0
+      heading_noise_rad: 0.5
+      speed_noise_mps: 0.1

@@ -1,0 +1,211 @@
+"""The training config: read a YAML file, check every key, fill the defaults.
+
+Layout (see ``train/configs/*.yaml`` for commented examples)::
+
+    env:
+      kind: pipeline | formation_follower | formation_shared
+      options: {...}            # the env's keyword arguments (auv_envs.tasks.options)
+      leader_variant: paper     # formation_shared only: the analytic leader's speed law
+    algo:
+      name: PPO | SAC
+      policy: MlpPolicy
+      hyperparameters: {...}    # keyword arguments of the SB3 algorithm's constructor
+      policy_kwargs: {...}      # of its policy (activation_fn by name: tanh, relu, elu, ...)
+    total_timesteps: 200000     # environment transitions (formation_shared: agent transitions)
+    num_envs: 32                # sub-envs (formation_shared: scenarios, x n_followers slots)
+    seed: 0
+    device: cpu
+    verbose: 0                  # SB3's logger verbosity (1: its tables)
+    normalize_reward: false     # train on rewards scaled by a running std of the return
+                                # (SB3's VecNormalize, observations untouched: the policy
+                                # needs no statistics at inference)
+    torch_threads: 1            # torch.set_num_threads: 1 is 2-3x faster than 2 for these small
+                                # nets on the 2-core machine (threads fight the simulator)
+    eval:
+      episodes: 16              # seeded episodes, trained policy vs the analytic controller
+      every_steps: 0            # also evaluate during training every this many steps (0: never)
+      seed: 10000               # episode i uses seed + i
+      options: {}               # overrides of env.options for evaluation only
+
+Unknown keys anywhere raise ``ValueError`` naming them and the accepted ones; env options are
+checked by building the env's options dataclass, hyperparameters against the signature of the
+SB3 class. Nothing here imports torch or stable_baselines3 at import time.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from baselines.config_files import check_keys, load_yaml
+
+__all__ = [
+    "ACTIVATIONS",
+    "ALGOS",
+    "CONFIG_DIR",
+    "KINDS",
+    "algo_class",
+    "load_config",
+    "options_class",
+    "resolve_config",
+]
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+KINDS = ("pipeline", "formation_follower", "formation_shared")
+ALGOS = ("PPO", "SAC")
+#: ``policy_kwargs.activation_fn`` by name -> attribute of ``torch.nn``
+ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU"}
+
+TOP_KEYS = {"env", "algo", "total_timesteps", "num_envs", "seed", "device", "verbose", "eval"}
+TOP_KEYS |= {"normalize_reward", "torch_threads"}
+ENV_KEYS = {"kind", "options", "leader_variant"}
+ALGO_KEYS = {"name", "policy", "hyperparameters", "policy_kwargs"}
+EVAL_KEYS = {"episodes", "every_steps", "seed", "options"}
+#: constructor arguments that the program sets itself (not hyperparameters)
+_RESERVED = {"self", "policy", "env", "policy_kwargs", "seed", "device", "verbose"}
+_RESERVED |= {"tensorboard_log", "_init_setup_model"}
+
+DEFAULTS: dict[str, Any] = {
+    "total_timesteps": 100_000,
+    "num_envs": 16,
+    "seed": 0,
+    "device": "cpu",
+    "verbose": 0,
+    "normalize_reward": False,
+    "torch_threads": 1,
+}
+EVAL_DEFAULTS: dict[str, Any] = {"episodes": 8, "every_steps": 0, "seed": 10_000, "options": {}}
+
+
+def options_class(kind: str) -> type:
+    """The options dataclass of an env kind (its ``from_kwargs`` validates the env options)."""
+    from auv_envs.tasks.options import (
+        FormationFollowerOptions,
+        FormationOptions,
+        PipelineFollowingOptions,
+    )
+
+    return {
+        "pipeline": PipelineFollowingOptions,
+        "formation_follower": FormationFollowerOptions,
+        "formation_shared": FormationOptions,
+    }[kind]
+
+
+def algo_class(name: str) -> type:
+    """The SB3 algorithm class of ``name`` (``"PPO"`` or ``"SAC"``, any case)."""
+    key = str(name).upper()
+    if key not in ALGOS:
+        raise ValueError(f"algo.name must be one of {list(ALGOS)}, got {name!r}")
+    import stable_baselines3 as sb3
+
+    return getattr(sb3, key)
+
+
+def _int(section: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"{section} must be an integer >= {minimum}, got {value!r}")
+    return value
+
+
+def _mapping(section: str, value: Any) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ValueError(f"'{section}' must be a mapping, got {type(value).__name__}")
+    return dict(value)
+
+
+def check_env_options(kind: str, options: Mapping[str, Any], section: str = "env.options"):
+    """Build the env's options from ``options``; errors name ``section`` and the bad keys."""
+    try:
+        return options_class(kind).from_kwargs(**dict(options))
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{section}: {e}") from None
+
+
+def _check_algo(algo: dict[str, Any]) -> None:
+    cls = algo_class(algo["name"])
+    params = set(inspect.signature(cls.__init__).parameters) - _RESERVED
+    check_keys("algo.hyperparameters", algo["hyperparameters"], params)
+    policy = algo["policy"]
+    if not isinstance(policy, str) or policy not in cls.policy_aliases:
+        raise ValueError(
+            f"algo.policy must be one of {sorted(cls.policy_aliases)} for {cls.__name__}, "
+            f"got {policy!r}"
+        )
+    policy_cls = cls.policy_aliases[policy]
+    pol_params = set(inspect.signature(policy_cls.__init__).parameters)
+    pol_params -= {"self", "observation_space", "action_space", "lr_schedule"}
+    check_keys("algo.policy_kwargs", algo["policy_kwargs"], pol_params)
+    act = algo["policy_kwargs"].get("activation_fn")
+    if act is not None and act not in ACTIVATIONS:
+        raise ValueError(
+            f"algo.policy_kwargs.activation_fn must be one of {sorted(ACTIVATIONS)}, got {act!r}"
+        )
+
+
+def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
+    """The validated config with every default filled in (a new dict; ``raw`` is untouched)."""
+    cfg = copy.deepcopy(dict(raw))
+    check_keys("top level", cfg, TOP_KEYS)
+    for key in ("env", "algo"):
+        if key not in cfg:
+            raise ValueError(f"missing required section '{key}'")
+    env = _mapping("env", cfg["env"])
+    check_keys("env", env, ENV_KEYS)
+    kind = env.get("kind")
+    if kind not in KINDS:
+        raise ValueError(f"env.kind must be one of {list(KINDS)}, got {kind!r}")
+    env["options"] = _mapping("env.options", env.get("options"))
+    if kind == "formation_shared":
+        env.setdefault("leader_variant", "paper")
+        if env["leader_variant"] not in ("paper", "feedforward"):
+            bad = env["leader_variant"]
+            raise ValueError(f"env.leader_variant must be 'paper' or 'feedforward', got {bad!r}")
+    elif "leader_variant" in env:
+        raise ValueError("env.leader_variant applies to env.kind 'formation_shared' only")
+    check_env_options(kind, env["options"])
+    algo = _mapping("algo", cfg["algo"])
+    check_keys("algo", algo, ALGO_KEYS)
+    if "name" not in algo:
+        raise ValueError("missing required key 'algo.name'")
+    algo["name"] = str(algo["name"]).upper()
+    algo.setdefault("policy", "MlpPolicy")
+    algo["hyperparameters"] = _mapping("algo.hyperparameters", algo.get("hyperparameters"))
+    algo["policy_kwargs"] = _mapping("algo.policy_kwargs", algo.get("policy_kwargs"))
+    _check_algo(algo)
+    out: dict[str, Any] = {"env": env, "algo": algo}
+    for key, default in DEFAULTS.items():
+        out[key] = cfg.get(key, default)
+    out["total_timesteps"] = _int("total_timesteps", out["total_timesteps"], 1)
+    out["num_envs"] = _int("num_envs", out["num_envs"], 1)
+    out["seed"] = _int("seed", out["seed"], 0)
+    out["verbose"] = _int("verbose", out["verbose"], 0)
+    out["torch_threads"] = _int("torch_threads", out["torch_threads"], 1)
+    if not isinstance(out["normalize_reward"], bool):
+        raise ValueError(f"normalize_reward must be true or false, got {out['normalize_reward']!r}")
+    if not isinstance(out["device"], str):
+        raise ValueError(f"device must be a string such as 'cpu', got {out['device']!r}")
+    ev = _mapping("eval", cfg.get("eval"))
+    check_keys("eval", ev, EVAL_KEYS)
+    ev = {**EVAL_DEFAULTS, **ev}
+    ev["episodes"] = _int("eval.episodes", ev["episodes"], 1)
+    ev["every_steps"] = _int("eval.every_steps", ev["every_steps"], 0)
+    ev["seed"] = _int("eval.seed", ev["seed"], 0)
+    ev["options"] = _mapping("eval.options", ev["options"])
+    check_env_options(kind, {**env["options"], **ev["options"]}, "eval.options")
+    out["eval"] = ev
+    return out
+
+
+def load_config(path: str | Path, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Read, override (top-level keys, e.g. from the command line) and resolve a config file."""
+    raw = load_yaml(path)
+    for key, value in (overrides or {}).items():
+        if value is not None:
+            raw[key] = value
+    return resolve_config(raw)

@@ -1,0 +1,41 @@
+# PPO on auv_envs/FormationFollower-v0: follower_1 (7 m to the right of the leader, 5 m behind)
+# learns to hold its slot from what it hears over the acoustic channel; the leader and
+# follower_2 fly the analytic law (feedforward variant).
+# Budget: 1M transitions, roughly 4-6 min on the 2-core CPU machine.
+env:
+  kind: formation_follower
+  options:
+    pipeline: paper           # the analytic vehicles need one known pipeline (no "random")
+    episode_length_s: 120.0   # shorter than the paper's 300 s: more starts per budget
+    position_noise_m: 5.0     # noise around the paper's initial positions
+    heading_noise_rad: 0.5
+    speed_noise_mps: 0.1
+    learner: 1
+    reference_variant: feedforward
+algo:
+  name: PPO
+  policy: MlpPolicy
+  hyperparameters:
+    n_steps: 256              # x 32 envs = 8192 transitions per update
+    batch_size: 1024
+    n_epochs: 10
+    learning_rate: 3.0e-4
+    gamma: 0.99
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+  policy_kwargs:
+    net_arch: {pi: [64, 64], vf: [64, 64]}
+    activation_fn: tanh
+    log_std_init: -1.0
+normalize_reward: true
+total_timesteps: 1000000
+num_envs: 32
+seed: 0
+device: cpu
+torch_threads: 1            # 2-3x faster than 2 threads on the 2-core machine (measured)
+eval:
+  episodes: 8
+  every_steps: 250000
+  seed: 10000
+  options: {}

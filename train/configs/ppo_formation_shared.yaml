@@ -1,0 +1,41 @@
+# PPO with parameter sharing on the formation (formation_v0): ONE policy drives both followers
+# of every scenario (FormationSB3VecEnv: one SB3 slot per follower, 16 scenarios x 2 followers);
+# the leaders fly the analytic law. The lane offsets (d, l0) are in each follower's observation,
+# so the shared policy knows which slot it keeps.
+# Budget: 1M follower transitions (500k scenario steps), roughly 4-6 min on the 2-core machine.
+env:
+  kind: formation_shared
+  leader_variant: paper       # the leader's law is the same in both variants
+  options:
+    pipeline: paper
+    episode_length_s: 120.0
+    position_noise_m: 5.0
+    heading_noise_rad: 0.5
+    speed_noise_mps: 0.1
+algo:
+  name: PPO
+  policy: MlpPolicy
+  hyperparameters:
+    n_steps: 256              # x 32 slots = 8192 transitions per update
+    batch_size: 1024
+    n_epochs: 10
+    learning_rate: 3.0e-4
+    gamma: 0.99
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+  policy_kwargs:
+    net_arch: {pi: [64, 64], vf: [64, 64]}
+    activation_fn: tanh
+    log_std_init: -1.0
+normalize_reward: true
+total_timesteps: 1000000      # counted in slot transitions (2 per scenario step)
+num_envs: 16                  # scenarios
+seed: 0
+device: cpu
+torch_threads: 1            # 2-3x faster than 2 threads on the 2-core machine (measured)
+eval:
+  episodes: 8                 # formation episodes; the return is the followers' mean
+  every_steps: 250000
+  seed: 10000
+  options: {}

@@ -1,0 +1,84 @@
+"""The environments of a training config: the SB3 VecEnv to learn on, the tasks to evaluate on.
+
+* ``pipeline``: ``auv_envs/PipelineFollowing-v0`` through its native SB3 VecEnv
+  (:func:`auv_envs.vector.make_sb3_vec_env`), one vehicle per sub-env;
+* ``formation_follower``: ``auv_envs/FormationFollower-v0`` (native SB3 VecEnv), one learning
+  follower per sub-env, the other vehicles flown by the analytic controller;
+* ``formation_shared``: :class:`auv_envs.vector.FormationSB3VecEnv` over ``num_envs`` formation
+  scenarios, one slot per follower (parameter sharing), the leaders analytic. Its episode
+  statistics come from SB3's ``VecMonitor`` (the native VecEnvs write them themselves).
+
+Evaluation runs on the batched *tasks* (:mod:`auv_envs.tasks`) that these VecEnvs step: one task
+call per step for all evaluation episodes, and no auto-reset, so that sub-env ``i`` plays exactly
+one episode from seed ``seed + i`` (the same episode as ``env.reset(seed=seed + i)``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from train.config import check_env_options
+
+__all__ = ["EVAL_INFO", "make_eval_task", "make_train_env"]
+
+_GYM_IDS = {
+    "pipeline": "auv_envs/PipelineFollowing-v0",
+    "formation_follower": "auv_envs/FormationFollower-v0",
+}
+#: what the evaluation records: the task's per-agent info keys
+EVAL_INFO = ("cross_track_error", "along_track_error", "heading_error", "formation_error")
+
+
+def make_train_env(
+    kind: str,
+    num_envs: int,
+    options: Mapping[str, Any],
+    seed: int,
+    leader_variant: str = "paper",
+    normalize_reward: bool = False,
+    gamma: float = 0.99,
+):
+    """The SB3 VecEnv of ``kind`` with ``num_envs`` sub-envs (scenarios for ``formation_shared``),
+    seeded so that its first reset uses ``seed + i`` for sub-env (scenario) ``i``.
+
+    ``normalize_reward`` wraps it in SB3's ``VecNormalize(norm_obs=False, norm_reward=True,
+    gamma=gamma)``: rewards divided by a running std of the discounted return (the episode
+    statistics in the infos stay raw; observations are untouched, they are already scaled)."""
+    options = dict(options)
+    if kind in _GYM_IDS:
+        from auv_envs.vector import make_sb3_vec_env
+
+        venv = make_sb3_vec_env(num_envs, env_id=_GYM_IDS[kind], info_keys=(), **options)
+    elif kind == "formation_shared":
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        from auv_envs.vector import FormationSB3VecEnv
+
+        venv = VecMonitor(
+            FormationSB3VecEnv(
+                num_envs, learn_leader=False, leader_variant=leader_variant, **options
+            )
+        )
+    else:
+        raise ValueError(f"unknown env kind {kind!r}")
+    if normalize_reward:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=gamma)
+    venv.seed(seed)
+    return venv
+
+
+def make_eval_task(kind: str, num_envs: int, options: Mapping[str, Any]):
+    """The batched task of ``kind`` (``"formation"`` for the full formation) with ``num_envs``
+    copies; ``formation_shared`` evaluates on the full formation."""
+    from auv_envs.tasks import FormationFollowerTask, FormationTask, PipelineFollowingTask
+
+    if kind == "pipeline":
+        return PipelineFollowingTask(check_env_options("pipeline", options), num_envs)
+    if kind == "formation_follower":
+        return FormationFollowerTask(check_env_options("formation_follower", options), num_envs)
+    if kind in ("formation_shared", "formation"):
+        return FormationTask(check_env_options("formation_shared", options), num_envs)
+    raise ValueError(f"unknown env kind {kind!r}")
