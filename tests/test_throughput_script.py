@@ -1,0 +1,128 @@
+"""The throughput benchmark script runs, and its fused reference computes the paper's commands."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents.controllers import PathFollowingGains, speed_command, yaw_rate_command
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the tiny run must stay below this (seconds, wall clock, enforced by the subprocess timeout)
+TINY_RUN_LIMIT_S = 15.0
+
+
+def _run(*args: str, timeout: float) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "baselines.throughput", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=ROOT,
+    )
+
+
+def test_help():
+    proc = _run("--help", timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    for option in ("--seconds", "--sizes", "--only", "--out", "--no-peers"):
+        assert option in proc.stdout
+
+
+def test_bad_option_is_an_error():
+    proc = _run("--only", "nonsense", timeout=60)
+    assert proc.returncode == 2
+    assert "unknown row group" in proc.stderr
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_tiny_run_prints_a_table(tmp_path):
+    """``--seconds 0.05 --sizes 1 --no-peers``: a few seconds, kept under TINY_RUN_LIMIT_S."""
+    t0 = time.perf_counter()
+    proc = _run(
+        "--seconds", "0.05", "--sizes", "1", "--no-peers", "--out", str(tmp_path),
+        timeout=TINY_RUN_LIMIT_S,
+    )  # fmt: skip
+    elapsed = time.perf_counter() - t0
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = proc.stdout
+    assert "calls/s" in out and "veh-steps/s" in out
+    assert "gym.make(PipelineFollowing-v0)" in out
+    assert "formation_v0.parallel_env()" in out
+    assert "target checks:" in out
+    assert "machine:" in out and "command:" in out
+    assert "MPE" not in out.split("target checks:")[0]  # --no-peers
+    data = json.loads((tmp_path / "throughput.json").read_text())
+    assert data["config"]["sizes"] == [1]
+    assert (tmp_path / "config.json").exists()
+    single = next(r for r in data["rows"] if r["group"] == "single")
+    assert single["status"] == "ok" and single["calls_per_s"] > 0
+    assert len(single["repeats"]) == 3
+    assert elapsed < TINY_RUN_LIMIT_S
+
+
+# ------------------------------------------------------------------ the fused reference
+numba = pytest.importorskip("numba")
+
+from baselines.fused_reference import FusedReference, yaw_rate_batch  # noqa: E402
+
+
+@pytest.mark.parametrize(
+    "gains",
+    [PathFollowingGains(), PathFollowingGains(k2=0.7, theta_a=1.2, k_delta=0.3, r_max=0.5)],
+)
+def test_fused_yaw_rate_equals_the_numpy_law(gains):
+    rng = np.random.default_rng(12345)
+    n = 20000
+    s_e = rng.normal(0.0, 5.0, n)
+    y_e = rng.normal(0.0, 5.0, n)
+    psi_e = rng.uniform(-np.pi, np.pi, n)
+    v_t = rng.uniform(-0.5, 2.5, n)
+    curvature = rng.normal(0.0, 0.05, n)
+    s_dot = rng.uniform(-1.0, 3.0, n)
+    # edge cases: psi_e = delta exactly (the sinc form's removable point), zero speed and
+    # errors, straight path, strongly saturated commands
+    delta = -np.where(v_t < 0.0, -1.0, 1.0) * gains.theta_a * np.tanh(gains.k_delta * y_e)
+    psi_e[:500] = delta[:500]
+    v_t[500:600] = 0.0
+    y_e[600:700] = 0.0
+    curvature[700:800] = 0.0
+    y_e[800:900] *= 100.0
+    args = (s_e, y_e, psi_e, v_t, curvature, s_dot)
+    expected = yaw_rate_command(*args, gains)
+    got = yaw_rate_batch(*args, gains)
+    np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-12)
+    assert np.any(np.abs(expected) == gains.r_max) and np.any(np.abs(expected) < gains.r_max)
+
+
+@pytest.mark.parametrize("scenario", ["single", "formation"])
+@pytest.mark.parametrize("parallel", [False, True])
+def test_fused_step_is_controller_plus_simulator_step(scenario, parallel):
+    """One fused step = the NumPy controller's commands, then the simulator's own step."""
+    from auv_envs.core.simulator import Simulator
+    from auv_envs.tasks.options import FormationOptions, PipelineFollowingOptions
+
+    options = FormationOptions if scenario == "formation" else PipelineFollowingOptions
+    cfg = options.from_kwargs().sim.replace(backend="numba")
+    n = 7
+    ref = FusedReference(cfg, n, parallel=parallel, seed=3)
+    sim = Simulator(cfg, n)
+    sim.reset(seeds=np.arange(n) + 3)
+    g = ref.gains
+    for _ in range(30):
+        np.testing.assert_array_equal(ref.sim.state, sim.state)
+        o = sim.observables()
+        r = yaw_rate_command(o.s_e, o.y_e, o.psi_e, o.v_t, o.curvature, o.s_dot, g)
+        v = speed_command(np.full_like(r, cfg.leader_speed_mps), 0.0, g)
+        cmd = sim.model.saturate(np.stack([v, r], axis=-1))
+        ref.step()
+        np.testing.assert_allclose(ref.last_command, cmd, rtol=0.0, atol=1e-12)
+        sim.step(ref.last_command)  # the same commands: the dynamics must agree bit for bit
+    np.testing.assert_array_equal(ref.sim.state, sim.state)
+    assert np.abs(sim.observables().y_e).max() < 50.0
