@@ -39,7 +39,8 @@ shape raise ``ValueError``.
 
 ``r = sum_k w_k term_k`` with the terms (``info["reward_terms"]``) cross_track ``-|y_e|``,
 along_track ``-|s_e|``, heading ``cos psi_e - 1``, depth ``-|z - z_ref|``, speed
-``-|v_t - v_1^d|``, control_effort ``-mean(a^2)``, progress ``delta s / (v_1^d dt)``; weights
+``-|v_t - v_1^d|``, control_effort ``-mean(a^2)``, progress ``min(1, delta s / (v_1^d dt))``
+(capped: flying faster than the mission earns nothing); weights
 :class:`auv_envs.tasks.PipelineRewardWeights` (``reward_weights={...}``).
 
 ## Starting State
