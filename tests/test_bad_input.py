@@ -243,3 +243,10 @@ def test_bad_num_envs_and_mask(sim: Simulator) -> None:
         sim.reset(seeds=np.array([1, 2]))
     with pytest.raises(ValueError, match="seed"):
         sim.reset(seeds=np.array([-1]))
+
+
+def test_env_with_degenerate_waypoints_names_the_waypoints() -> None:
+    from auv_envs import formation_v0
+
+    with pytest.raises(ValueError, match="waypoints"):
+        formation_v0.parallel_env(pipeline=[[0.0, 0.0], [0.0, 0.0]])

@@ -345,7 +345,8 @@ class FormationOptions(_TaskOptions):
         if "start" in kw or base_given:
             default_start = base.start
         elif (
-            ch.get("pipeline", base.pipeline) == "paper"
+            isinstance(ch.get("pipeline", base.pipeline), str)
+            and ch.get("pipeline", base.pipeline) == "paper"
             and ch.get("pipelines") is None
             and (n_vehicles == len(PAPER_INITIAL_POSITIONS_M))
         ):
