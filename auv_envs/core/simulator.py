@@ -235,6 +235,8 @@ class Simulator:
         """
         command = self.model.saturate(self.check_command(command))
         obs = self.observables() if (self.backend == "numpy" or self.channel) else None
+        # messages leave at the start of the step: ranges (delays) from the positions then
+        sent_from = self.state[..., : st.Z + 1].copy() if self.channel is not None else None
         if self.backend == "numba":
             b = self.bank
             self._step_kernel(
@@ -251,26 +253,14 @@ class Simulator:
             y[..., st.S] = np.minimum(y[..., st.S], self.bank.lengths[self.path_index])
             self.state = y
         self.last_command = command
-        if self.channel is not None and transmit is not None:
+        if self.channel is not None:
+            shape = (self.num_envs, self.n_vehicles)
+            tx = np.zeros(shape, dtype=bool) if transmit is None else np.asarray(transmit, bool)
+            if tx.shape != shape:
+                raise ValueError(f"transmit must have shape {shape}, got {tx.shape}")
             values = obs.sigma if message is None else np.asarray(message, dtype=float)
-            tx = np.asarray(transmit, dtype=bool)
             self.channel.step(
-                self.time_s,
-                self.config.dt_s,
-                self.state[..., : st.Z + 1],
-                tx,
-                values,
-                self.rng.view(None),
-            )
-        elif self.channel is not None:
-            no_tx = np.zeros((self.num_envs, self.n_vehicles), dtype=bool)
-            self.channel.step(
-                self.time_s,
-                self.config.dt_s,
-                self.state[..., : st.Z + 1],
-                no_tx,
-                obs.sigma,
-                self.rng.view(None),
+                self.time_s, self.config.dt_s, sent_from, tx, values, self.rng.view(None)
             )
         self.current.step(self.config.dt_s, self.rng.view(None))
         self.time_s = self.time_s + self.config.dt_s
