@@ -332,10 +332,8 @@ def _wrapper_chain(env) -> list[str]:
     return names
 
 
-def build_parallel() -> Case:
-    from auv_envs import formation_v0
-
-    env = formation_v0.parallel_env()
+def _parallel_case(env, note: str) -> Case:
+    """A PettingZoo ParallelEnv stepped with precomputed random action dicts (seeded spaces)."""
     env.reset(seed=0)
     agents = list(env.possible_agents)
     for k, a in enumerate(agents):
@@ -346,7 +344,13 @@ def build_parallel() -> Case:
         env.step(acts[i % N_ACTION_BATCHES])
         return not env.agents
 
-    return Case(step, len(agents), reset=env.reset, close=env.close, note="dict actions")
+    return Case(step, len(agents), reset=env.reset, close=env.close, note=note)
+
+
+def build_parallel() -> Case:
+    from auv_envs import formation_v0
+
+    return _parallel_case(formation_v0.parallel_env(), "dict actions")
 
 
 def build_gym_vector(n: int) -> Case:
@@ -460,18 +464,7 @@ def build_mpe(continuous: bool) -> Case:
     from mpe2 import simple_spread_v3
 
     env = simple_spread_v3.parallel_env(N=3, continuous_actions=continuous)
-    env.reset(seed=0)
-    agents = list(env.possible_agents)
-    for k, a in enumerate(agents):
-        env.action_space(a).seed(k)
-    acts = [{a: env.action_space(a).sample() for a in agents} for _ in range(N_ACTION_BATCHES)]
-
-    def step(i: int) -> bool:
-        env.step(acts[i % N_ACTION_BATCHES])
-        return not env.agents
-
-    kind = "continuous" if continuous else "discrete"
-    return Case(step, len(agents), reset=env.reset, close=env.close, note=f"{kind} actions")
+    return _parallel_case(env, f"{'continuous' if continuous else 'discrete'} actions")
 
 
 def build_vmas(num_envs: int) -> Case:
