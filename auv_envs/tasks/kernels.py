@@ -23,24 +23,33 @@ if HAVE_NUMBA:
     _jit = numba.njit(cache=True, nogil=True)
 
     @_jit
+    def _linear(table, lengths, ds, nsamp, kmax, p, s):
+        """Linear look-up (PathSampler.at's arithmetic) of path ``p`` at ``s``: (x, y, z, psi, c);
+        beyond the ends straight along the end tangent with zero curvature."""
+        sc = min(max(s, 0.0), lengths[p])
+        u = sc / ds[p]
+        k = min(int(u), nsamp[p] - 2)
+        t = u - k
+        i0 = p * kmax + k
+        x = table[i0, 0] + t * (table[i0 + 1, 0] - table[i0, 0])
+        y = table[i0, 1] + t * (table[i0 + 1, 1] - table[i0, 1])
+        z = table[i0, 2] + t * (table[i0 + 1, 2] - table[i0, 2])
+        psi = table[i0, 3] + t * (table[i0 + 1, 3] - table[i0, 3])
+        c = table[i0, 4] + t * (table[i0 + 1, 4] - table[i0, 4])
+        extra = s - sc
+        if extra != 0.0:
+            x += extra * math.cos(psi)
+            y += extra * math.sin(psi)
+            c = 0.0
+        return x, y, z, psi, c
+
+    @_jit
     def sample_linear(table, lengths, ds, nsamp, kmax, pidx, s, out):
         """Linear look-up of (x, y, z, psi, c) for flat ``pidx``/``s`` into ``out (n, 5)``."""
         for i in range(s.shape[0]):
-            p = pidx[i]
-            length = lengths[p]
-            sc = min(max(s[i], 0.0), length)
-            u = sc / ds[p]
-            k = min(int(u), nsamp[p] - 2)
-            t = u - k
-            i0 = p * kmax + k
+            r = _linear(table, lengths, ds, nsamp, kmax, pidx[i], s[i])
             for j in range(5):
-                a = table[i0, j]
-                out[i, j] = a + t * (table[i0 + 1, j] - a)
-            extra = s[i] - sc
-            if extra != 0.0:
-                out[i, 0] += extra * math.cos(out[i, 3])
-                out[i, 1] += extra * math.sin(out[i, 3])
-                out[i, 4] = 0.0
+                out[i, j] = r[j]
 
     @_jit
     def own_observation(state, ob, table, lengths, ds, nsamp, kmax, pidx, preview, leader_speed,
@@ -61,19 +70,11 @@ if HAVE_NUMBA:
                 col[2], col[3], col[4] = math.sin(psi_e), math.cos(psi_e), psi_e
                 col[5], col[6], col[7], col[8] = o[6], y[4], y[5], y[6]
                 col[9], col[10] = o[0] - leader_speed, o[8]
-                length = lengths[p]
                 for j in range(P):
-                    sj = s + preview[j]
-                    sc = min(max(sj, 0.0), length)
-                    u = sc / ds[p]
-                    k = min(int(u), nsamp[p] - 2)
-                    i0 = p * kmax + k
-                    a = table[i0, 4]
-                    c = a + (u - k) * (table[i0 + 1, 4] - a)
-                    col[11 + j] = 0.0 if sj - sc != 0.0 else c
+                    col[11 + j] = _linear(table, lengths, ds, nsamp, kmax, p, s + preview[j])[4]
                 n = 11 + P
                 col[n] = o[7]
-                col[n + 1] = s / length
+                col[n + 1] = s / lengths[p]
                 col[n + 2] = s
                 col[n + 3] = math.sin(y[3])
                 col[n + 4] = math.cos(y[3])
@@ -113,22 +114,9 @@ if HAVE_NUMBA:
         E, V = state.shape[0], state.shape[1]
         for e in range(E):
             p = pipe_idx[e]
-            length = lengths[p]
             for v in range(1, V):
                 sigma = sigma1[e] - l0[v]
-                sc = min(max(sigma, 0.0), length)
-                u = sc / ds[p]
-                k = min(int(u), nsamp[p] - 2)
-                t = u - k
-                i0 = p * kmax + k
-                x = table[i0, 0] + t * (table[i0 + 1, 0] - table[i0, 0])
-                y = table[i0, 1] + t * (table[i0 + 1, 1] - table[i0, 1])
-                z = table[i0, 2] + t * (table[i0 + 1, 2] - table[i0, 2])
-                psi = table[i0, 3] + t * (table[i0 + 1, 3] - table[i0, 3])
-                extra = sigma - sc
-                if extra != 0.0:
-                    x += extra * math.cos(psi)
-                    y += extra * math.sin(psi)
+                x, y, z, psi, _ = _linear(table, lengths, ds, nsamp, kmax, p, sigma)
                 g = sigma - d[v] * (psi - psi0[p])
                 delta[e, v] = g - state[e, v, 8]
                 sx = x - d[v] * math.sin(psi)
