@@ -33,15 +33,19 @@ class VehicleModel(ABC):
     def command_dim(self) -> int:
         return len(self.command_names)
 
-    @property
-    @abstractmethod
-    def command_low(self) -> np.ndarray:
-        """Lower saturation bound of each command component (physical units)."""
+    #: saturation bounds of each command component (physical units), set by each model
+    _low: np.ndarray
+    _high: np.ndarray
 
     @property
-    @abstractmethod
+    def command_low(self) -> np.ndarray:
+        """Lower saturation bound of each command component (physical units)."""
+        return self._low
+
+    @property
     def command_high(self) -> np.ndarray:
         """Upper saturation bound of each command component (physical units)."""
+        return self._high
 
     def saturate(self, command: np.ndarray) -> np.ndarray:
         """Clip a finite command to the actuator limits (documented saturation, not an error)."""

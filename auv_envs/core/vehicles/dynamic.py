@@ -26,14 +26,6 @@ class DynamicModel(VehicleModel):
         self._high = np.array([p.max_tau_u_N, p.max_tau_v_N, p.max_tau_r_N_m])
         self._low = -self._high
 
-    @property
-    def command_low(self) -> np.ndarray:
-        return self._low
-
-    @property
-    def command_high(self) -> np.ndarray:
-        return self._high
-
     def damping(self, u: np.ndarray, v: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, ...]:
         """Hydrodynamic damping forces/moment (N, N, N m), each opposing its velocity."""
         p = self.params

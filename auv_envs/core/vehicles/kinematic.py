@@ -25,14 +25,6 @@ class KinematicModel(VehicleModel):
         self._low = np.array([0.0, -p.max_yaw_rate_rad_s])
         self._high = np.array([p.max_speed_mps, p.max_yaw_rate_rad_s])
 
-    @property
-    def command_low(self) -> np.ndarray:
-        return self._low
-
-    @property
-    def command_high(self) -> np.ndarray:
-        return self._high
-
     def prepare(self, state: np.ndarray, command: np.ndarray) -> None:
         state[..., st.R] = command[..., 1]
         state[..., st.V] = 0.0
