@@ -233,8 +233,3 @@ def vehicle_names(n_vehicles: int) -> tuple[str, ...]:
     """``("leader_0", "follower_1", ...)``: the names of the vehicles in environments, metrics
     and plots (index 0 is the leader)."""
     return ("leader_0",) + tuple(f"follower_{i}" for i in range(1, n_vehicles))
-
-
-def paper_config(**changes: Any) -> SimConfig:
-    """The paper's Section 5 scenario (the defaults), with optional changes."""
-    return SimConfig(**changes)
