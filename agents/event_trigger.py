@@ -55,6 +55,8 @@ step counter, cleared by ``policy.reset()`` or ``policy.reset(envs=mask)`` (see
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from agents.analytic_policy import AnalyticPolicy
@@ -153,9 +155,14 @@ class EventTriggerCore:
             ok &= ~busy_sending(t, tx_end)
         return ok & tdma_may_start(cfg, t, who, self.n_vehicles)
 
-    def act(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
-        """``obs (E, K, obs_dim)`` -> actions ``(E, K, act_dim)``: the core's, with the leading
-        vehicle's gate opened on events only."""
+    def prepare(self, obs: np.ndarray, agents: np.ndarray | None = None) -> dict[str, Any]:
+        """Everything the gate decision of this step depends on, without changing the state:
+        the core's actions ``out (E, K, act_dim)`` (its gate > 0 marks the leading vehicle),
+        and per (env, agent) row, flattened ``(E * K,)``: ``sigma`` (own generalised along-path
+        length, m), ``t`` (s), ``tokens`` (the bucket refilled for this step, bit), ``never``
+        (nothing sent since the reset), ``since`` (s since the last message, inf if never),
+        ``error`` (``sigma`` minus the followers' prediction, m; 0 if never), ``leading``,
+        ``allowed`` (the schedule and the channel would send a request now)."""
         out = self.core.act(obs, agents)
         E, K = out.shape[:2]
         who = np.arange(K) if agents is None else np.asarray(agents, dtype=np.intp)
@@ -165,28 +172,51 @@ class EventTriggerCore:
         sigma = self.core.own_sigma(x[:, self._s_col] * self._s_scale, idx[1])
         steps = st["steps"][idx]
         t = steps * self.dt_s
-        cfg = self.channel
-        tokens = refill_tokens(cfg, st["tokens"][idx], self.dt_s)
+        tokens = refill_tokens(self.channel, st["tokens"][idx], self.dt_s)
         last_t, last_sigma = st["last_t"][idx], st["last_sigma"][idx]
         never = last_t == -np.inf
         since = np.where(never, np.inf, t - np.where(never, 0.0, last_t))
         predicted = last_sigma + self.leader_speed * np.where(never, 0.0, since)
-        trigger = (
-            never
-            | (np.abs(sigma - predicted) > self.threshold_m)
-            | (since >= self.max_interval_s - _TIME_EPS_S)
+        allowed = (steps % self.period == 0) & self._channel_allows(
+            t, idx[1], tokens, st["tx_end"][idx]
         )
-        leading = out.reshape(E * K, -1)[:, self.gate] > 0.0
-        send = leading & trigger & (steps % self.period == 0)
-        send &= self._channel_allows(t, idx[1], tokens, st["tx_end"][idx])
-        st["tokens"][idx] = np.where(send, np.maximum(tokens - cfg.packet_bits, 0.0), tokens)
-        st["last_t"][idx] = np.where(send, t, last_t)
-        st["last_sigma"][idx] = np.where(send, sigma, last_sigma)
-        st["tx_end"][idx] = np.where(send, t + cfg.airtime_s, st["tx_end"][idx])
+        return {
+            "out": out, "idx": idx, "obs": x, "sigma": sigma, "t": t, "steps": steps,
+            "tokens": tokens, "never": never, "since": since,
+            "error": np.where(never, 0.0, sigma - predicted),
+            "leading": out.reshape(E * K, -1)[:, self.gate] > 0.0, "allowed": allowed,
+        }  # fmt: skip
+
+    def forced(self, pre: dict[str, Any]) -> np.ndarray:
+        """Rows that must send whatever the trigger says: nothing sent yet, or the heartbeat
+        is due."""
+        return pre["never"] | (pre["since"] >= self.max_interval_s - _TIME_EPS_S)
+
+    def trigger(self, pre: dict[str, Any]) -> np.ndarray:
+        """The event: the followers' prediction is off by more than the threshold."""
+        return self.forced(pre) | (np.abs(pre["error"]) > self.threshold_m)
+
+    def commit(self, pre: dict[str, Any], trigger: np.ndarray) -> np.ndarray:
+        """Open the gate of the leading rows whose ``trigger`` holds and whose request the
+        channel will send; record the messages and advance the state; returns the actions."""
+        st, idx, out = self._state, pre["idx"], pre["out"]
+        send = pre["leading"] & trigger & pre["allowed"]
+        tokens = pre["tokens"]
+        st["tokens"][idx] = np.where(send, np.maximum(tokens - self.channel.packet_bits, 0.0),
+                                     tokens)  # fmt: skip
+        st["last_t"][idx] = np.where(send, pre["t"], st["last_t"][idx])
+        st["last_sigma"][idx] = np.where(send, pre["sigma"], st["last_sigma"][idx])
+        st["tx_end"][idx] = np.where(send, pre["t"] + self.channel.airtime_s, st["tx_end"][idx])
         st["sent"][idx] += send
-        st["steps"][idx] = steps + 1
-        out[..., self.gate] = np.where(send, 1.0, -1.0).reshape(E, K)
+        st["steps"][idx] = pre["steps"] + 1
+        out[..., self.gate] = np.where(send, 1.0, -1.0).reshape(out.shape[:2])
         return out
+
+    def act(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
+        """``obs (E, K, obs_dim)`` -> actions ``(E, K, act_dim)``: the core's, with the leading
+        vehicle's gate opened on events only."""
+        pre = self.prepare(obs, agents)
+        return self.commit(pre, self.trigger(pre))
 
 
 class EventTriggerPolicy(AnalyticPolicy):

@@ -17,6 +17,10 @@ and the ``config.yaml`` saved next to it (the env kind, the algorithm, the analy
 * a batched task of :mod:`auv_envs.tasks` or a ``FormationVectorEnv``: ``(E, V, obs_dim)`` ->
   ``(E, V, act_dim)``, agents routed as for PettingZoo.
 
+A model trained with ``normalize_observation: true`` standardises its observations with the
+``VecNormalize`` statistics saved beside it (``vecnormalize.pkl`` beside ``model.zip``,
+``best_vecnormalize.pkl`` beside ``best_model.zip``); :meth:`TrainedPolicy.load` reads them.
+
 The env's per-agent observation and action spaces must equal the model's (shape and bounds):
 otherwise ``ValueError`` names the differing observation components (e.g. a model trained at
 the kinematic level on a ``vehicle_model="dynamic"`` env, or a single-vehicle model on the
@@ -30,6 +34,9 @@ analytic part rebuilt from the saved ``env.options.residual`` (``scale``, ``vari
 ``policy.reset()`` clears them; on a vector env that auto-resets, call
 ``policy.reset(envs=dones)`` after each step (SB3 ``VecEnv``: the dones just returned; for
 ``FormationSB3VecEnv`` one flag per slot or per scenario).
+
+A ``leader_gate`` model (:mod:`agents.learned_gate`) loads as a
+:class:`agents.learned_gate.LearnedGatePolicy`: the analytic law with the learned transmit gate.
 
 ``TrainedPolicy.load(NAME, env)`` with a bare name (letters, digits, ``_ . -``; not an existing
 path) loads the shipped model ``agents/pretrained/NAME/`` (:func:`pretrained_names` lists them;
@@ -49,7 +56,15 @@ import numpy as np
 
 from auv_envs.yaml_io import safe_load
 
-__all__ = ["PRETRAINED_DIR", "TrainedPolicy", "pretrained_names", "resolve_run_paths"]
+__all__ = [
+    "PRETRAINED_DIR",
+    "TrainedPolicy",
+    "load_obs_normalizer",
+    "obs_normalizer_for",
+    "observation_options_of",
+    "pretrained_names",
+    "resolve_run_paths",
+]
 
 _DEFAULT_REFERENCE = "feedforward"  # FormationFollowerOptions.reference_variant
 #: the shipped models, one folder each (package data)
@@ -114,6 +129,55 @@ def resolve_run_paths(path: str | Path) -> tuple[Path, Path]:
     return model, config
 
 
+def _obs_stats_path(model_path: str | Path) -> Path:
+    """Where the observation statistics of a model are saved: ``vecnormalize.pkl`` beside
+    ``model.zip``, ``best_vecnormalize.pkl`` beside ``best_model.zip``."""
+    p = Path(model_path)
+    return p.with_name(p.stem.replace("model", "vecnormalize") + ".pkl")
+
+
+def load_obs_normalizer(model_path: str | Path) -> Any | None:
+    """SB3's ``VecNormalize`` statistics saved beside a model (its ``normalize_obs`` standardises
+    observations as in training); None when there are none."""
+    path = _obs_stats_path(model_path)
+    if not path.is_file():
+        return None
+    import pickle
+
+    with path.open("rb") as f:
+        return pickle.load(f)
+
+
+def obs_normalizer_for(model, config: dict[str, Any], given: Any = None) -> Any | None:
+    """The observation normaliser a model of ``config`` acts with: ``given``, else the live
+    training env's (during training), else None; ``ValueError`` when the config trained on
+    normalised observations and there is none."""
+    if not config.get("normalize_observation", False):
+        return None
+    norm = given if given is not None else model.get_vec_normalize_env()
+    if norm is None or not getattr(norm, "norm_obs", False):
+        raise ValueError(
+            "the model was trained on normalised observations (normalize_observation: true) but "
+            "its statistics are missing: vecnormalize.pkl (best_vecnormalize.pkl for "
+            "best_model.zip) must lie beside the model file"
+        )
+    return norm
+
+
+def observation_options_of(config_or_run: dict[str, Any] | str | Path) -> dict[str, Any]:
+    """The observation-only env options (:data:`auv_envs.tasks.options.OBSERVATION_OPTIONS`) a
+    model was trained with, from its training config or its run folder / model file / shipped
+    name: ``gym.make(ID, **observation_options_of("ppo_pipeline"))`` builds an env it fits."""
+    from auv_envs.tasks.options import OBSERVATION_OPTIONS
+
+    config = config_or_run
+    if not isinstance(config, dict):
+        _, path = resolve_run_paths(config_or_run)
+        config = safe_load(path.read_text()) or {}
+    options = (config.get("env") or {}).get("options") or {}
+    return {k: options[k] for k in OBSERVATION_OPTIONS if k in options}
+
+
 def _task_of(env) -> Any:
     base = getattr(env, "unwrapped", env)
     task = getattr(base, "task", None)
@@ -140,16 +204,17 @@ def _is_vector(env) -> bool:
 
 
 def check_model_spaces(
-    who: str, model_obs, model_act, env_obs, env_act, names=None, where: str = ""
+    who: str, model_obs, model_act, env_obs, env_act, names=None, where: str = "", hint: str = ""
 ) -> None:
     """Raise ``ValueError`` when a trained model's observation or action space does not fit the
     env's: shapes first, then the observation bounds (naming the components by ``names``, the
-    observation layout's names, when given). ``where`` adds e.g. `` for follower_1``."""
+    observation layout's names, when given). ``where`` adds e.g. `` for follower_1``; ``hint``
+    ends an observation mismatch's message."""
     if tuple(model_obs.shape) != tuple(env_obs.shape):
         raise ValueError(
             f"observation space mismatch: {who} expects observations of shape "
             f"{tuple(model_obs.shape)}, the env gives {tuple(env_obs.shape)}{where} (different "
-            "env kind, fleet size or curvature preview?)"
+            f"env kind, fleet size, curvature preview or fine error features?){hint}"
         )
     if tuple(model_act.shape) != tuple(env_act.shape):
         raise ValueError(
@@ -165,7 +230,7 @@ def check_model_spaces(
         which = [names[i] if names else int(i) for i in bad]
         raise ValueError(
             f"observation space mismatch: the bounds of components {which} differ between "
-            f"{who} and the env{where} (different lost_distance_m or arc_scale_m?)"
+            f"{who} and the env{where} (different lost_distance_m or arc_scale_m?){hint}"
         )
 
 
@@ -176,11 +241,13 @@ class TrainedPolicy:
     (``train.config.resolve_config``), as the training program does for its evaluations.
     """
 
-    def __init__(self, model, env, config: dict[str, Any]):
+    def __init__(self, model, env, config: dict[str, Any], obs_normalizer: Any = None):
         import gymnasium
 
         self.model = model
         self.config = config
+        #: SB3 VecNormalize statistics of a model trained on normalised observations
+        self.obs_normalizer = obs_normalizer_for(model, config, obs_normalizer)
         env_cfg = config.get("env") or {}
         self.kind = env_cfg.get("kind")
         if self.kind not in _KIND_BASE:
@@ -235,7 +302,12 @@ class TrainedPolicy:
         if name not in ("PPO", "SAC"):
             raise ValueError(f"{config_path}: algo.name must be PPO or SAC, got {name!r}")
         model = getattr(sb3, name).load(str(model_path), device=device)
-        return cls(model, env, config)
+        norm = load_obs_normalizer(model_path) if config.get("normalize_observation") else None
+        if (config.get("env") or {}).get("kind") == "leader_gate":
+            from agents.learned_gate import LearnedGatePolicy
+
+            return LearnedGatePolicy(model, env, config, norm)
+        return cls(model, env, config, norm)
 
     def _model_agents(self, options: dict[str, Any]) -> tuple[int, ...]:
         """Indices (into the env's agents) of the agents the model drives (all: ``()`` names)."""
@@ -304,9 +376,20 @@ class TrainedPolicy:
             return obs, spaces.Box(-1.0, 1.0, shape=(t.act_dim,), dtype=np.float32)
         return env.observation_space, env.action_space
 
+    @property
+    def observation_options(self) -> dict[str, Any]:
+        """The model's observation-only env options (``fine_error_scale_m``,
+        ``curvature_preview_m``, when it was trained with them): build its env with them."""
+        return observation_options_of(self.config)
+
     def _check_spaces(self, env) -> None:
         obs_space, act_space = self._env_spaces(env)
         names = getattr(getattr(self._task, "layout", None), "names", None)
+        opts = self.observation_options
+        hint = ""
+        if opts:
+            hint = (f" (it observes with {opts}: build the env with these options; "
+                    "agents.trained.observation_options_of(run) returns them)")  # fmt: skip
         check_model_spaces(
             f"the {self.algo} model (trained on env kind {self.kind!r})",
             self.model.observation_space,
@@ -314,6 +397,7 @@ class TrainedPolicy:
             obs_space,
             act_space,
             names,
+            hint,
         )
         if not (
             np.all(np.asarray(act_space.low) == -1) and np.all(np.asarray(act_space.high) == 1)
@@ -346,6 +430,8 @@ class TrainedPolicy:
         obs = np.asarray(obs, dtype=np.float64)
         lead = obs.shape[:-1]
         flat = obs.reshape(-1, obs.shape[-1])
+        if self.obs_normalizer is not None:
+            flat = self.obs_normalizer.normalize_obs(flat)
         act, _ = self.model.predict(flat, deterministic=True)
         act = np.clip(np.asarray(act, dtype=np.float64), -1.0, 1.0)
         return act.reshape(lead + act.shape[-1:])

@@ -8,11 +8,16 @@ from seed ``seed + i``), all episodes of a scenario in one batched task:
 * the analytic controller, each speed-law variant of ``variants`` (the variants differ in the
   followers' speed law only, so they coincide on the single AUV);
 * each trained run of ``--runs`` (or ``runs:``; folders written by ``train.train_sb3`` or
-  ``train.train_rllib``, the latter on the formation scenarios), on the
-  scenarios of its env: a ``pipeline`` run on the single-AUV ones, a ``formation_shared`` run
-  (followers from the model, leader analytic) or a ``formation_follower`` run (its learner from
-  the model, the other vehicles analytic) on the formation ones. A run whose observation or
-  action space does not fit a scenario is skipped with a warning.
+  ``train.train_rllib``, the latter on the formation scenarios, or the names of shipped models,
+  ``agents/pretrained/NAME``: the default config lists every shipped model, so the benchmark
+  needs no training; ``--runs`` with no value benchmarks the analytic policies alone), on the
+  scenarios of its env: a ``pipeline`` or ``pipeline_residual`` run on the single-AUV ones, a
+  ``formation_shared`` / ``formation_residual`` run (followers from the model, leader analytic),
+  a ``formation_follower`` run (its learner from the model, the other vehicles analytic) or a
+  ``leader_gate`` run (the analytic law with the learned transmit gate) on the formation ones.
+  A run's observation-only options (``fine_error_scale_m``, ``curvature_preview_m``) are added to
+  the scenario's for that run (the episodes stay the same). A run whose observation or action
+  space does not fit a scenario is skipped with a warning.
 
 Metrics per policy and scenario (:mod:`train.evaluation`, SI units): mean return (the vehicle's;
 for the formation the mean over the followers), mean, max and steady (last 50 s) |y_e| (all
@@ -30,13 +35,15 @@ formation, ``analytic_event`` (event-triggered broadcast: docs/baselines.md). Wr
 ``--out``: ``results.csv``, ``results.md`` (markdown table), ``metrics.png`` (grouped bars),
 ``trajectories_<scenario>.png`` (top view of episode 0 for every policy),
 ``timeseries_<scenario>.png`` (largest |y_e| over the vehicles and largest |Delta s| over the
-followers against time, episode 0, every policy, log scale) and ``config.yaml`` (the resolved
-config).
+followers against time, episode 0, every policy, log scale), ``config.yaml`` (the resolved
+config) and, when runs named ``<policy>_s<seed>`` give several seeds of one policy,
+``seeds.csv`` and a section of ``results.md`` with their mean, std, min and max.
 
 ``--quick`` runs the reduced grid of the config's ``quick:`` section (default: every scenario
 and every policy, 1 episode per scenario, each episode cut to at most 120 s, which keeps the
 faults at 100 s in view; ``--episodes`` still sets the episodes and ``--scenarios`` still
-selects). Without runs it benchmarks the analytic variants only (fast, no torch).
+selects). Without runs (``--runs`` given no value) it benchmarks the analytic policies only
+(fast, no torch).
 
 Example::
 
@@ -49,11 +56,12 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import re
 import sys
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -96,6 +104,7 @@ RUN_ENV = {
     "formation_shared": "formation",
     "formation_residual": "formation",
     "formation_follower": "formation",
+    "leader_gate": "formation",
 }
 METRICS = (
     ("mean_return", "mean return", "{:.1f}"),
@@ -245,6 +254,10 @@ class PolicySpec:
     name: str
     make: Callable[[Any], Any]
     env: str | None = None
+    #: env options the policy needs on top of the scenario's (a trained model's observation
+    #: options, :data:`auv_envs.tasks.options.OBSERVATION_OPTIONS`: they change what it sees,
+    #: not the episode)
+    options: dict[str, Any] = field(default_factory=dict)
 
 
 def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
@@ -287,6 +300,7 @@ def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
     for run in cfg["runs"]:
         from agents.rllib_policy import RLlibPolicy, is_rllib_run
         from agents.trained import TrainedPolicy, resolve_run_paths
+        from auv_envs.tasks.options import OBSERVATION_OPTIONS
 
         if is_rllib_run(run):  # train.train_rllib: config.yaml (trainer: rllib) + checkpoint/
             import importlib.util
@@ -304,11 +318,13 @@ def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
         if kind not in RUN_ENV:
             raise ValueError(f"{config_path}: env.kind {kind!r} is not a trained env kind")
         name = _unique_name(model_path.parent.name or "trained", used)
+        run_opts = (run_cfg.get("env") or {}).get("options") or {}
         specs.append(
             PolicySpec(
                 name,
                 lambda task, p=model_path: TrainedPolicy.load(p, task, device=cfg["device"]),
                 RUN_ENV[kind],
+                {k: run_opts[k] for k in OBSERVATION_OPTIONS if k in run_opts},
             )
         )
     return specs
@@ -362,7 +378,7 @@ def run(
     for sc, sp in bar:
         bar.set_postfix_str(f"{sc['name']} / {sp.name}")
         t0 = time.perf_counter()
-        task = make_task(sc["env"], sc["episodes"], sc["options"])
+        task = make_task(sc["env"], sc["episodes"], {**sc["options"], **sp.options})
         try:
             policy = sp.make(task)
         except ValueError as e:
@@ -418,6 +434,56 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+#: a run named ``<stem>_s<seed>`` is one seed of the policy ``<stem>``
+_SEED_SUFFIX = re.compile(r"^(?P<stem>.+)_s(?P<seed>\d+)$")
+#: figures summarised over the seeds of a policy
+SEED_METRICS = ("mean_abs_y_e_m", "steady_abs_y_e_m", "mean_abs_delta_s_m", "bits_per_s",
+                "mean_return")  # fmt: skip
+
+
+def seed_groups(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per scenario, the policies benchmarked with several seeds (runs named ``<stem>_s<k>``,
+    at least two of them): ``{scenario, policy: stem, seeds, <metric>_mean, _std, _min, _max}``
+    for :data:`SEED_METRICS` (std over the seeds, ddof 0)."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        m = _SEED_SUFFIX.match(r["policy"])
+        if m:
+            groups.setdefault((r["scenario"], m.group("stem")), []).append(r)
+    out = []
+    for (scenario, stem), members in groups.items():
+        if len(members) < 2:
+            continue
+        g: dict[str, Any] = {"scenario": scenario, "policy": stem, "seeds": len(members)}
+        for k in SEED_METRICS:
+            v = np.array([float(r[k]) for r in members])
+            g.update({f"{k}_mean": float(v.mean()), f"{k}_std": float(v.std()),
+                      f"{k}_min": float(v.min()), f"{k}_max": float(v.max())})  # fmt: skip
+        out.append(g)
+    return out
+
+
+def seed_table(groups: list[dict[str, Any]]) -> str:
+    """The seed groups as a markdown table: mean +- std [min, max] over the seeds."""
+    head = ["scenario", "policy", "seeds", *(_md_label(label) for k, label, _ in METRICS
+                                            if k in SEED_METRICS)]  # fmt: skip
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    fmt = {k: f for k, _, f in METRICS}
+    for g in groups:
+        cells = [g["scenario"], g["policy"], str(g["seeds"])]
+        for k, _, _ in METRICS:
+            if k not in SEED_METRICS:
+                continue
+            if not np.isfinite(g[f"{k}_mean"]):
+                cells.append("-")
+                continue
+            f = fmt[k]
+            cells.append(f"{_fmt(f, g[f'{k}_mean'])} +- {_fmt(f, g[f'{k}_std'])} "
+                         f"[{_fmt(f, g[f'{k}_min'])}, {_fmt(f, g[f'{k}_max'])}]")  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def write_markdown(cfg: dict[str, Any], rows: list[dict[str, Any]], notes: list[str], path: Path):
     st = cfg["settling"]
     text = [
@@ -433,6 +499,17 @@ def write_markdown(cfg: dict[str, Any], rows: list[dict[str, Any]], notes: list[
         markdown_table(rows),
         "",
     ]
+    groups = seed_groups(rows)
+    if groups:
+        text += [
+            "## Across seeds",
+            "",
+            "Runs named `<policy>_s<seed>` are seeds of one policy: mean +- std [min, max] over "
+            "them (each seed's own row is above).",
+            "",
+            seed_table(groups),
+            "",
+        ]
     text += [f"- {n}" for n in notes]
     path.write_text("\n".join(text) + "\n")
 
@@ -580,6 +657,13 @@ def main(argv: list[str] | None = None) -> int:
     write_csv(rows, out / "results.csv")
     write_markdown(cfg, rows, notes, out / "results.md")
     written = ["results.csv", "results.md", "config.yaml"]
+    groups = seed_groups(rows)
+    if groups:
+        with (out / "seeds.csv").open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(groups[0]))
+            w.writeheader()
+            w.writerows(groups)
+        written.append("seeds.csv")
     if not args.no_plots and rows:
         plot_metrics(rows, out / "metrics.png")
         written.append("metrics.png")

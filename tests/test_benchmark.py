@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -271,3 +272,22 @@ def test_help():
     assert proc.returncode == 0, proc.stderr
     for option in ("--config", "--out", "--runs", "--episodes", "--quick"):
         assert option in proc.stdout
+
+
+def test_seed_groups_summarise_runs_named_by_seed():
+    def row(policy, y, scenario="a"):
+        r = {k: math.nan for k, _, _ in benchmark.METRICS}
+        r.update(scenario=scenario, policy=policy, mean_abs_y_e_m=y, steady_abs_y_e_m=y / 2,
+                 mean_return=-y)  # fmt: skip
+        return r
+
+    rows = [row("ppo_s1", 1.0), row("ppo_s2", 3.0), row("ppo_s3", 2.0), row("analytic", 5.0),
+            row("lone_s1", 1.0), row("ppo_s1", 7.0, "b")]  # fmt: skip
+    groups = benchmark.seed_groups(rows)
+    assert [(g["scenario"], g["policy"], g["seeds"]) for g in groups] == [("a", "ppo", 3)]
+    g = groups[0]
+    assert g["mean_abs_y_e_m_mean"] == pytest.approx(2.0)
+    assert g["mean_abs_y_e_m_std"] == pytest.approx(np.std([1.0, 3.0, 2.0]))
+    assert (g["mean_abs_y_e_m_min"], g["mean_abs_y_e_m_max"]) == (1.0, 3.0)
+    table = benchmark.seed_table(groups)
+    assert "| a | ppo | 3 |" in table and "2 +- 0.816 [1, 3]" in table

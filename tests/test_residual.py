@@ -20,7 +20,7 @@ pytest.importorskip("stable_baselines3")
 from agents import AnalyticCore, AnalyticPolicy  # noqa: E402
 from agents import trained as trained_mod  # noqa: E402
 from agents.residual import ResidualSpec, compose  # noqa: E402
-from agents.trained import TrainedPolicy, pretrained_names  # noqa: E402
+from agents.trained import TrainedPolicy, observation_options_of, pretrained_names  # noqa: E402
 from train import train_sb3  # noqa: E402
 from train.config import CONFIG_DIR, load_config, resolve_config  # noqa: E402
 from train.envs import make_eval_task, make_train_env  # noqa: E402
@@ -180,7 +180,12 @@ def test_pipeline_residual_trains_loads_and_flies_analytic_plus_correction(runs)
     assert np.isfinite(result["policies"]["trained"]["mean_abs_y_e_m"])
     cfg = yaml.safe_load((run / "config.yaml").read_text())
     assert cfg["env"]["options"]["residual"]["path_variant"] == "current_aware"
-    env = gym.make("auv_envs/PipelineFollowing-v0", episode_length_s=3.0)
+    plain = gym.make("auv_envs/PipelineFollowing-v0", episode_length_s=3.0)
+    with pytest.raises(ValueError, match="fine_error_scale_m"):  # the config's features
+        TrainedPolicy.load(run, plain)
+    obs_opts = observation_options_of(run)
+    assert obs_opts == {"fine_error_scale_m": 0.5}
+    env = gym.make("auv_envs/PipelineFollowing-v0", episode_length_s=3.0, **obs_opts)
     policy = TrainedPolicy.load(run, env)
     assert policy.residual is not None and policy.residual.spec.scale == 0.2
     assert _episode_single(policy, env, seed=1) == 30  # 3 s at dt 0.1 s
@@ -200,7 +205,8 @@ def test_formation_residual_trains_loads_and_flies(runs):
     result = json.loads((run / "eval.json").read_text())
     assert result["kind"] == "formation_residual"
     assert result["policies"]["trained"]["mean_abs_delta_s_m"] is not None
-    env = formation_v0.parallel_env(episode_length_s=3.0, pipeline="paper")
+    env = formation_v0.parallel_env(episode_length_s=3.0, pipeline="paper",
+                                    **observation_options_of(run))  # fmt: skip
     policy = TrainedPolicy.load(run, env)
     assert policy.residual is not None
     obs, _ = env.reset(seed=0)
@@ -244,7 +250,8 @@ def test_load_by_name_and_by_path(runs, tmp_path, monkeypatch):
     shipped = tmp_path / "pretrained"
     shutil.copytree(runs["pipeline_residual"], shipped / "tiny_residual")
     monkeypatch.setattr(trained_mod, "PRETRAINED_DIR", shipped)
-    env = gym.make("auv_envs/PipelineFollowing-v0", episode_length_s=3.0)
+    env = gym.make("auv_envs/PipelineFollowing-v0", episode_length_s=3.0,
+                   **observation_options_of("tiny_residual"))  # fmt: skip
     by_name = TrainedPolicy.load("tiny_residual", env)
     by_path = TrainedPolicy.load(str(runs["pipeline_residual"] / "model.zip"), env)
     obs, _ = env.reset(seed=4)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import importlib.util
 import json
 import subprocess
@@ -66,20 +67,42 @@ def runs(tmp_path_factory) -> dict[str, Path]:
             tmp, "shared", tiny_config("formation_shared", leader_variant="feedforward")
         ),
         "formation_follower": train_tiny(tmp, "follower", tiny_config("formation_follower")),
+        "leader_gate": train_tiny(
+            tmp, "gate", tiny_config("leader_gate", gate={"bits_weight": 0.2})
+        ),
     }
 
 
-@pytest.mark.parametrize("kind", ["pipeline", "formation_shared", "formation_follower"])
+@pytest.mark.parametrize("kind", ["pipeline", "formation_shared", "formation_follower",
+                                  "leader_gate"])  # fmt: skip
 def test_train_writes_its_outputs(runs, kind):
     out = runs[kind]
-    for name in ("model.zip", "config.yaml", "eval.json", "train_log.csv", "learning_curve.png"):
+    for name in ("model.zip", "best_model.zip", "best.json", "config.yaml", "eval.json",
+                 "train_log.csv", "learning_curve.png"):  # fmt: skip
         assert (out / name).is_file(), name
     cfg = yaml.safe_load((out / "config.yaml").read_text())
     assert cfg["total_timesteps"] == 512 and cfg["num_envs"] == 4 and cfg["device"] == "cpu"
     assert cfg["env"]["kind"] == kind
     result = json.loads((out / "eval.json").read_text())
-    assert set(result["policies"]) == {"trained", "analytic_paper", "analytic_feedforward"}
-    assert result["timesteps"] >= 512 and result["seeds"] == [10000, 10001]
+    refs = {"analytic_paper", "analytic_feedforward"}
+    if kind == "leader_gate":
+        refs = {"analytic_feedforward", "analytic_event"}
+    assert set(result["policies"]) == {"trained", "trained_best"} | refs
+    # the test episodes are held out from the validation episodes that chose the best model
+    assert result["timesteps"] >= 512 and result["seeds"] == [50000, 50001]
+    assert result["validation_seeds"] == [10000, 10001]
+    best = json.loads((out / "best.json").read_text())
+    select = {"pipeline": "mean_abs_y_e_m", "leader_gate": "gate_cost"}.get(
+        kind, "mean_abs_delta_s_m"
+    )
+    assert best["select"] == select == cfg["eval"]["select"]
+    rows = list(csv.DictReader((out / "eval_log.csv").open()))
+    values = [float(r[select]) for r in rows]
+    # every 256 steps plus the final model: the best is the smallest of them
+    assert len(rows) >= 2 and best["value"] == pytest.approx(min(values))
+    assert int(rows[values.index(min(values))]["timesteps"]) == best["timesteps"]
+    if kind == "leader_gate":
+        assert np.isfinite(result["policies"]["trained"]["gate_cost"])
     for m in result["policies"].values():
         assert np.isfinite(m["mean_return"]) and m["mean_abs_y_e_m"] >= 0
         if kind != "pipeline":
@@ -460,3 +483,70 @@ def test_residual_kinds_resolve_with_defaults():
          "options": {**SHORT, "residual": {"path_variant": "current_aware"}}}}
     )  # fmt: skip
     assert cfg["env"]["options"]["residual"] == {"path_variant": "current_aware"}
+
+
+def test_observation_normalisation_is_saved_and_applied(tmp_path):
+    cfg = tiny_config("pipeline")
+    cfg["normalize_observation"] = True
+    out = train_tiny(tmp_path, "norm", cfg)
+    for name in ("vecnormalize.pkl", "best_vecnormalize.pkl"):
+        assert (out / name).is_file(), name
+    env = gym.make("auv_envs/PipelineFollowing-v0", **SHORT)
+    obs, _ = env.reset(seed=5)
+    last = TrainedPolicy.load(out, env)
+    best = TrainedPolicy.load(out / "best_model.zip", env)
+    assert last.obs_normalizer is not None and best.obs_normalizer is not None
+    # the statistics are applied: the raw observation gives another action
+    raw, _ = last.model.predict(obs[None], deterministic=True)
+    normed, _ = last.model.predict(last.obs_normalizer.normalize_obs(obs[None]), deterministic=True)
+    np.testing.assert_allclose(last.act(obs), np.clip(normed[0], -1, 1), rtol=1e-6)
+    assert not np.allclose(raw, normed)
+    (out / "vecnormalize.pkl").unlink()
+    with pytest.raises(ValueError, match="vecnormalize.pkl"):
+        TrainedPolicy.load(out, env)
+
+
+def _config_files() -> list[str]:
+    from train.config import CONFIG_DIR
+
+    out = []
+    for p in sorted(CONFIG_DIR.glob("*.yaml")):
+        if yaml.safe_load(p.read_text()).get("trainer") != "rllib":
+            out.append(p.name)
+    return out
+
+
+@pytest.mark.parametrize("name", _config_files())
+def test_every_shipped_config_trains_and_evaluates(tmp_path, name):
+    """Each config of train/configs, as shipped but for the budget: a few hundred steps, the
+    periodic evaluation, the best model and the final test evaluation."""
+    from train.config import CONFIG_DIR
+
+    raw = yaml.safe_load((CONFIG_DIR / name).read_text())
+    algo = raw["algo"]["name"].upper()
+    small = ["algo.hyperparameters.batch_size=32"]
+    if algo == "PPO":
+        small += ["algo.hyperparameters.n_steps=64", "algo.hyperparameters.n_epochs=1"]
+    else:
+        small += ["algo.hyperparameters.learning_starts=64"]
+    sets = small + ["env.options.episode_length_s=5.0", "eval.every_steps=128",
+                    "eval.test_episodes=1", "checkpoint_every_steps=0",
+                    "tensorboard=false"]  # fmt: skip
+    argv = ["--config", str(CONFIG_DIR / name), "--out", str(tmp_path / "run"),
+            "--total-timesteps", "256", "--num-envs", "2", "--eval-episodes", "1",
+            "--no-progress-bar"]  # fmt: skip
+    for s in sets:
+        argv += ["--set", s]
+    assert train_sb3.main(argv) == 0
+    result = json.loads((tmp_path / "run" / "eval.json").read_text())
+    assert {"trained", "trained_best"} <= set(result["policies"])
+    for m in result["policies"].values():
+        assert np.isfinite(m["mean_return"])
+    policy = TrainedPolicy.load(tmp_path / "run", make_eval_task_for(result))
+    assert policy is not None
+
+
+def make_eval_task_for(result: dict):
+    from train.envs import make_eval_task
+
+    return make_eval_task(result["kind"], 1, result["eval_options"])

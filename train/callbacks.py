@@ -7,8 +7,10 @@
   count when the episode ended; ``lost``: empty when the env does not report it; ``wall_s``:
   seconds since the start of this training session, so it restarts on ``--resume``).
 * :class:`PeriodicEvalCallback` evaluates the current model every ``every_steps`` transitions on
-  the fixed seeded evaluation episodes (:func:`train.evaluation.run_episodes`), appends the
-  metrics to ``eval_log.csv`` and records them in SB3's logger (``eval/...``).
+  the fixed seeded validation episodes (:func:`train.evaluation.run_episodes`), appends the
+  metrics to ``eval_log.csv``, records them in SB3's logger (``eval/...``) and, when the
+  selection metric (``select``: minimised, ``mean_return`` maximised) is the best so far, calls
+  ``on_best(model, metrics)`` (the training program saves ``best_model.zip`` there).
 * :class:`EnvTermsCallback` records the env's reward terms and errors in SB3's logger (so in
   TensorBoard): per rollout, the mean over steps, sub-envs and learned vehicles of every reward
   term's weighted contribution to the per-step reward (``env/reward_term/<name>``) and of the
@@ -29,6 +31,7 @@ rows logged past the step the run resumes from.
 from __future__ import annotations
 
 import csv
+import math
 import re
 import time
 from collections.abc import Callable
@@ -58,6 +61,8 @@ EVAL_LOG_FIELDS = (
     "mean_abs_y_e_m",
     "max_abs_y_e_m",
     "mean_abs_delta_s_m",
+    "bits_per_s",
+    "gate_cost",
     "lost_frac",
     "wall_s",
 )
@@ -150,6 +155,9 @@ class PeriodicEvalCallback(BaseCallback):
         evaluate: Callable[[Any], dict[str, Any]],
         log: Callable[[str], None] = print,
         append: bool = False,
+        select: str = "mean_return",
+        on_best: Callable[[Any, dict[str, Any]], None] | None = None,
+        best: float | None = None,
     ):
         super().__init__(0)
         self.path = Path(path)
@@ -157,9 +165,19 @@ class PeriodicEvalCallback(BaseCallback):
         self.evaluate = evaluate
         self.log = log
         self.append = append
+        self.select = select
+        self.on_best = on_best
+        #: the best selection metric so far, as a cost (lower is better); a resumed run passes
+        #: the one it had
+        self.best_cost = math.inf if best is None else self._cost(best)
+        self.best_steps: int | None = None
+        self.last_eval_steps: int | None = None
         self._next = self.every_steps
         self._t0 = time.perf_counter()
         self.rows: list[dict[str, Any]] = []
+
+    def _cost(self, value: float) -> float:
+        return -float(value) if self.select == "mean_return" else float(value)
 
     def _on_training_start(self) -> None:
         if self.append and self.path.is_file():
@@ -176,9 +194,17 @@ class PeriodicEvalCallback(BaseCallback):
             return True
         while self._next <= self.num_timesteps:
             self._next += self.every_steps
+        self.evaluate_now()
+        return True
+
+    def evaluate_now(self) -> dict[str, Any]:
+        """Evaluate the model now (also called once more at the end of training); returns the
+        metrics."""
+        steps = int(self.model.num_timesteps)
         m = self.evaluate(self.model)
+        self.last_eval_steps = steps
         row = {k: m.get(k, "") for k in EVAL_LOG_FIELDS}
-        row["timesteps"] = self.num_timesteps
+        row["timesteps"] = steps
         row["wall_s"] = round(time.perf_counter() - self._t0, 3)
         self.rows.append(row)
         with self.path.open("a", newline="") as f:
@@ -187,11 +213,22 @@ class PeriodicEvalCallback(BaseCallback):
             v = m.get(k)
             if isinstance(v, (int, float)) and np.isfinite(v):
                 self.logger.record(f"eval/{k}", float(v))
+        value = m.get(self.select)
+        best = ""
+        if isinstance(value, (int, float)) and np.isfinite(value):
+            if self._cost(value) < self.best_cost:
+                self.best_cost = self._cost(value)
+                self.best_steps = int(steps)
+                best = f" (best {self.select} so far)"
+                if self.on_best is not None:
+                    self.on_best(self.model, m)
+        ds = m.get("mean_abs_delta_s_m")
+        ds_txt = f", mean |Delta s| {ds:.4f} m" if isinstance(ds, float) and np.isfinite(ds) else ""
         self.log(
-            f"[eval @ {self.num_timesteps} steps] mean return {m['mean_return']:.2f}, "
-            f"mean |y_e| {m['mean_abs_y_e_m']:.3f} m, lost {m['lost_frac']:.0%}"
+            f"[eval @ {steps} steps] mean return {m['mean_return']:.2f}, "
+            f"mean |y_e| {m['mean_abs_y_e_m']:.4f} m{ds_txt}, lost {m['lost_frac']:.0%}{best}"
         )
-        return True
+        return m
 
 
 def _task_and_agents(venv) -> tuple[Any, np.ndarray | None]:

@@ -4,13 +4,16 @@ Layout (see ``train/configs/*.yaml`` for commented examples)::
 
     env:
       kind: pipeline | formation_follower | formation_shared
-            | pipeline_residual | formation_residual
+            | pipeline_residual | formation_residual | leader_gate
       options: {...}            # the env's keyword arguments (auv_envs.tasks.options)
         residual: {scale: 0.2, variant: feedforward, path_variant: paper}
                                 # *_residual kinds only (agents.residual): the learned action
                                 # is a correction, clip(a_analytic + scale * a_learned, -1, 1)
       leader_variant: paper     # formation_shared / formation_residual: the analytic leader's
                                 # speed law
+      gate: {formation_weight: 10, bits_weight: 0.1, max_interval_s: 5, variant: feedforward}
+                                # leader_gate only (agents.learned_gate): the learned transmit
+                                # gate's reward weights, heartbeat and the analytic speed law
     algo:
       name: PPO | SAC
       policy: MlpPolicy
@@ -22,8 +25,11 @@ Layout (see ``train/configs/*.yaml`` for commented examples)::
     device: cpu
     verbose: 0                  # SB3's logger verbosity (1: its tables)
     normalize_reward: false     # train on rewards scaled by a running std of the return
-                                # (SB3's VecNormalize, observations untouched: the policy
-                                # needs no statistics at inference)
+                                # (SB3's VecNormalize; needs no statistics at inference)
+    normalize_observation: false  # also standardise observations by running mean and std
+                                # (VecNormalize norm_obs, clipped at 10); the statistics are
+                                # saved beside every model (vecnormalize.pkl,
+                                # best_vecnormalize.pkl) and applied by TrainedPolicy
     torch_threads: 1            # torch.set_num_threads: 1 is 2-3x faster than 2 for these small
                                 # nets on the 2-core machine (threads fight the simulator)
     checkpoint_every_steps: 100000  # checkpoints/model_<steps>.zip every this many transitions
@@ -32,7 +38,16 @@ Layout (see ``train/configs/*.yaml`` for commented examples)::
     eval:
       episodes: 16              # seeded episodes, trained policy vs the analytic controller
       every_steps: 0            # also evaluate during training every this many steps (0: never)
-      seed: 10000               # episode i uses seed + i
+      seed: 10000               # validation episode i uses seed + i (held out: training
+                                # episodes use seed .. seed + num_envs, then SB3's draws)
+      select: auto              # metric of the periodic evaluations that picks the best
+                                # model (best_model.zip); auto: mean_abs_y_e_m (pipeline
+                                # kinds), mean_abs_delta_s_m (formation kinds), gate_cost
+                                # (leader_gate); mean_return is maximised, the others minimised
+      test_seed: 50000          # the final evaluation (eval.json: the last and the best model
+      test_episodes: null       # and the analytic law) on other held-out seeds, so the best
+                                # model is not judged on the episodes that selected it
+                                # (null: as many as episodes)
       options: {}               # overrides of env.options for evaluation only
 
 Unknown keys anywhere raise ``ValueError`` naming them and the accepted ones; env options are
@@ -74,7 +89,7 @@ __all__ = [
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: the residual env kinds and the kind whose env (and options) each one wraps
 RESIDUAL_BASE = {"pipeline_residual": "pipeline", "formation_residual": "formation_shared"}
-KINDS = ("pipeline", "formation_follower", "formation_shared", *RESIDUAL_BASE)
+KINDS = ("pipeline", "formation_follower", "formation_shared", *RESIDUAL_BASE, "leader_gate")
 #: kinds with an analytic leader and learned followers (``env.leader_variant`` applies)
 SHARED_KINDS = ("formation_shared", "formation_residual")
 ALGOS = ("PPO", "SAC")
@@ -83,9 +98,10 @@ ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "Leak
 
 TOP_KEYS = {"env", "algo", "total_timesteps", "num_envs", "seed", "device", "verbose", "eval"}
 TOP_KEYS |= {"normalize_reward", "torch_threads", "checkpoint_every_steps", "tensorboard"}
-ENV_KEYS = {"kind", "options", "leader_variant"}
+TOP_KEYS |= {"normalize_observation"}
+ENV_KEYS = {"kind", "options", "leader_variant", "gate"}
 ALGO_KEYS = {"name", "policy", "hyperparameters", "policy_kwargs"}
-EVAL_KEYS = {"episodes", "every_steps", "seed", "options"}
+EVAL_KEYS = {"episodes", "every_steps", "seed", "options", "select", "test_seed", "test_episodes"}
 #: constructor arguments that the program sets itself (not hyperparameters)
 _RESERVED = {"self", "policy", "env", "policy_kwargs", "seed", "device", "verbose"}
 _RESERVED |= {"tensorboard_log", "_init_setup_model"}
@@ -97,11 +113,37 @@ DEFAULTS: dict[str, Any] = {
     "device": "cpu",
     "verbose": 0,
     "normalize_reward": False,
+    "normalize_observation": False,
     "torch_threads": 1,
     "checkpoint_every_steps": 100_000,
     "tensorboard": True,
 }
-EVAL_DEFAULTS: dict[str, Any] = {"episodes": 8, "every_steps": 0, "seed": 10_000, "options": {}}
+EVAL_DEFAULTS: dict[str, Any] = {
+    "episodes": 8,
+    "every_steps": 0,
+    "seed": 10_000,
+    "options": {},
+    "select": "auto",
+    "test_seed": 50_000,
+    "test_episodes": None,
+}
+#: metrics of train.evaluation.episode_metrics a run may select its best model by
+SELECT_METRICS = (
+    "mean_abs_y_e_m",
+    "steady_abs_y_e_m",
+    "cross_track_rms_m",
+    "mean_abs_delta_s_m",
+    "slot_distance_rms_m",
+    "mean_return",
+    "gate_cost",
+)
+
+
+def default_select_metric(kind: str) -> str:
+    """The metric that picks a run's best model when ``eval.select`` is ``auto``."""
+    if kind == "leader_gate":
+        return "gate_cost"
+    return "mean_abs_y_e_m" if RESIDUAL_BASE.get(kind, kind) == "pipeline" else "mean_abs_delta_s_m"
 
 
 def options_class(kind: str) -> type:
@@ -116,6 +158,7 @@ def options_class(kind: str) -> type:
         "pipeline": PipelineFollowingOptions,
         "formation_follower": FormationFollowerOptions,
         "formation_shared": FormationOptions,
+        "leader_gate": FormationOptions,
     }[RESIDUAL_BASE.get(kind, kind)]
 
 
@@ -231,6 +274,13 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
             raise ValueError(f"env.leader_variant must be 'paper' or 'feedforward', got {bad!r}")
     elif "leader_variant" in env:
         raise ValueError(f"env.leader_variant applies to env.kind {' or '.join(SHARED_KINDS)} only")
+    if kind == "leader_gate":
+        from agents.learned_gate import GateSpec
+
+        env["gate"] = as_mapping("env.gate", env.get("gate"))
+        GateSpec.from_mapping(env["gate"])
+    elif "gate" in env:
+        raise ValueError("env.gate applies to env.kind leader_gate only")
     check_env_options(kind, env["options"])
     algo = as_mapping("algo", cfg["algo"])
     check_keys("algo", algo, ALGO_KEYS)
@@ -252,7 +302,7 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
     out["checkpoint_every_steps"] = check_min_int(
         "checkpoint_every_steps", out["checkpoint_every_steps"], 0
     )
-    for key in ("normalize_reward", "tensorboard"):
+    for key in ("normalize_reward", "normalize_observation", "tensorboard"):
         if not isinstance(out[key], bool):
             raise ValueError(f"{key} must be true or false, got {out[key]!r}")
     if not isinstance(out["device"], str):
@@ -264,6 +314,17 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
     ev["every_steps"] = check_min_int("eval.every_steps", ev["every_steps"], 0)
     ev["seed"] = check_min_int("eval.seed", ev["seed"], 0)
     ev["options"] = as_mapping("eval.options", ev["options"])
+    ev["test_seed"] = check_min_int("eval.test_seed", ev["test_seed"], 0)
+    if ev["test_episodes"] is None:
+        ev["test_episodes"] = ev["episodes"]
+    ev["test_episodes"] = check_min_int("eval.test_episodes", ev["test_episodes"], 1)
+    if ev["select"] == "auto":
+        ev["select"] = default_select_metric(kind)
+    if ev["select"] not in SELECT_METRICS or (
+        (ev["select"] == "gate_cost") != (kind == "leader_gate")
+    ):
+        ok = ["gate_cost"] if kind == "leader_gate" else list(SELECT_METRICS[:-1])
+        raise ValueError(f"eval.select must be 'auto' or one of {ok}, got {ev['select']!r}")
     if "residual" in ev["options"]:
         raise ValueError(
             "eval.options.residual: the residual composition is part of the trained policy; "
@@ -285,7 +346,13 @@ def load_config(path: str | Path, overrides: Mapping[str, Any] | None = None) ->
 
 #: sections of the config whose keys are fixed (deeper sections are checked by resolve_config)
 _SECTION_KEYS = {"env": ENV_KEYS, "algo": ALGO_KEYS, "eval": EVAL_KEYS}
-_OPEN_SECTIONS = {"env.options", "algo.hyperparameters", "algo.policy_kwargs", "eval.options"}
+_OPEN_SECTIONS = {
+    "env.options",
+    "env.gate",
+    "algo.hyperparameters",
+    "algo.policy_kwargs",
+    "eval.options",
+}
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:

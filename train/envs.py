@@ -7,6 +7,9 @@
 * ``formation_shared``: :class:`auv_envs.vector.FormationSB3VecEnv` over ``num_envs`` formation
   scenarios, one slot per follower (parameter sharing), the leaders analytic. Its episode
   statistics come from SB3's ``VecMonitor`` (the native VecEnvs write them themselves);
+* ``leader_gate``: :class:`agents.gate_env.LeaderGateVecEnv`, one slot per formation scenario:
+  the leader's transmit gate is learned (``env.gate``: :class:`agents.learned_gate.GateSpec`),
+  every vehicle's motion is the analytic law;
 * ``pipeline_residual`` / ``formation_residual``: the VecEnv of ``pipeline`` /
   ``formation_shared`` under :func:`agents.residual.make_residual_vec_env`: the learner's action
   is a bounded correction of the analytic one, ``clip(a_analytic + scale * a_learned, -1, 1)``
@@ -44,34 +47,48 @@ def make_train_env(
     leader_variant: str = "paper",
     normalize_reward: bool = False,
     gamma: float = 0.99,
+    gate: Mapping[str, Any] | None = None,
+    normalize_observation: bool = False,
 ):
     """The SB3 VecEnv of ``kind`` with ``num_envs`` sub-envs (scenarios for ``formation_shared``),
     seeded so that its first reset uses ``seed + i`` for sub-env (scenario) ``i``.
 
     ``normalize_reward`` wraps it in SB3's ``VecNormalize(norm_obs=False, norm_reward=True,
     gamma=gamma)``: rewards divided by a running std of the discounted return (the episode
-    statistics in the infos stay raw; observations are untouched, they are already scaled)."""
+    statistics in the infos stay raw); ``normalize_observation`` also standardises the
+    observations by their running mean and std (``norm_obs=True``)."""
     options, residual = split_residual(kind, options)
     base_kind = RESIDUAL_BASE.get(kind, kind)
-    venv = _base_train_env(base_kind, num_envs, options, leader_variant)
+    if kind == "leader_gate":
+        from agents.learned_gate import GateSpec
+
+        gate = GateSpec.from_mapping(gate)
+    venv = _base_train_env(base_kind, num_envs, options, leader_variant, gate)
     if residual is not None:
         from agents.residual import make_residual_vec_env
 
         venv = make_residual_vec_env(venv, residual)
-    if normalize_reward:
+    if normalize_reward or normalize_observation:
         from stable_baselines3.common.vec_env import VecNormalize
 
-        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=gamma)
+        venv = VecNormalize(venv, norm_obs=normalize_observation, norm_reward=normalize_reward,
+                            gamma=gamma)  # fmt: skip
     venv.seed(seed)
     return venv
 
 
-def _base_train_env(kind: str, num_envs: int, options: dict[str, Any], leader_variant: str):
+def _base_train_env(
+    kind: str, num_envs: int, options: dict[str, Any], leader_variant: str, gate=None
+):
     """The SB3 VecEnv of a non-residual ``kind``."""
     if kind in _GYM_IDS:
         from auv_envs.vector import make_sb3_vec_env
 
         venv = make_sb3_vec_env(num_envs, env_id=_GYM_IDS[kind], info_keys=(), **options)
+    elif kind == "leader_gate":
+        from agents.gate_env import LeaderGateVecEnv
+
+        venv = LeaderGateVecEnv(num_envs, gate, **options)
     elif kind == "formation_shared":
         from stable_baselines3.common.vec_env import VecMonitor
 
@@ -100,6 +117,6 @@ def make_eval_task(kind: str, num_envs: int, options: Mapping[str, Any]):
         return PipelineFollowingTask(check_env_options("pipeline", options), num_envs)
     if kind == "formation_follower":
         return FormationFollowerTask(check_env_options("formation_follower", options), num_envs)
-    if kind in ("formation_shared", "formation"):
+    if kind in ("formation_shared", "formation", "leader_gate"):
         return FormationTask(check_env_options("formation_shared", options), num_envs)
     raise ValueError(f"unknown env kind {kind!r}")

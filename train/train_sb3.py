@@ -22,10 +22,17 @@ anything is written. Writes into ``--out``:
   returns, the env's reward terms (``env/reward_term/<name>``, weighted, mean per step) and
   errors (``env/abs_cross_track_error_m``, ...), the periodic evaluations (``eval/...``);
 * ``train_log.csv``: every training episode's return and length over timesteps;
-* ``eval_log.csv``: the periodic evaluations (``eval.every_steps``);
-* ``eval.json``: the trained policy and the analytic controller (both speed laws) on the same
-  seeded evaluation episodes: mean return, mean/max |y_e|, mean |Delta s| (formation), lost
-  share, settling; plus training time and versions;
+* ``eval_log.csv``: the periodic evaluations (``eval.every_steps``, and one of the final model)
+  on the validation episodes (seeds ``eval.seed + i``, never used for training);
+* ``vecnormalize.pkl`` / ``best_vecnormalize.pkl`` (``normalize_observation: true`` only): the
+  observation statistics of the final / the best model, read by ``TrainedPolicy.load``;
+* ``best_model.zip`` and ``best.json``: the model of the best periodic evaluation by
+  ``eval.select`` (default: mean |y_e| for one AUV, mean |Delta s| for the formation), its step
+  count and validation metrics: PPO can degrade late in training, the best model is kept;
+* ``eval.json``: the final model (``trained``), the best one (``trained_best``) and the analytic
+  controller (both speed laws) on the same *test* episodes (seeds ``eval.test_seed + i``, held
+  out from both training and selection): mean return, mean/max |y_e|, mean |Delta s|
+  (formation), bits per second, lost share, settling; plus training time and versions;
 * ``learning_curve.png``.
 
 Examples::
@@ -51,6 +58,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.trained import load_obs_normalizer
 from baselines.cli import ArgumentParser, check_out_dir, run_main
 from baselines.config_files import load_yaml, save_yaml
 from train.config import (
@@ -133,30 +141,78 @@ def _policy_kwargs(raw: dict[str, Any]) -> dict[str, Any]:
 
 def _return_agents(kind: str, task) -> np.ndarray | None:
     """Agents whose returns count: the learned followers of ``formation_shared``, else all."""
-    if kind in ("formation_shared", "formation_residual"):
+    if kind in ("formation_shared", "formation_residual", "leader_gate"):
         return np.arange(1, task.n_agents)
     return None
 
 
-def evaluate_policies(
-    cfg: dict[str, Any], model, analytic: bool = True, task=None
-) -> dict[str, dict[str, Any]]:
-    """Metrics of the model (``"trained"``) and of the analytic controller
-    (``"analytic_paper"``, ``"analytic_feedforward"``) on the config's seeded episodes."""
+def reference_policies(kind: str, task) -> dict[str, Any]:
+    """The analytic policies a run of ``kind`` is compared with on its evaluation task: both
+    speed laws; for ``leader_gate`` the feed-forward law broadcasting whenever the env lets it
+    and the event-triggered broadcast (``analytic_event``, 5 cm, heartbeat 5 s)."""
     from agents import AnalyticPolicy
+
+    refs: dict[str, Any] = {}
+    if kind == "leader_gate":
+        from agents import EventTriggerPolicy
+
+        refs["analytic_feedforward"] = AnalyticPolicy(task, variant="feedforward")
+        refs["analytic_event"] = EventTriggerPolicy(
+            task, variant="feedforward", threshold_m=0.05, max_interval_s=5.0
+        )
+        return refs
+    for variant in ("paper", "feedforward"):
+        refs[f"analytic_{variant}"] = AnalyticPolicy(task, variant=variant)
+    return refs
+
+
+def trained_policy(cfg: dict[str, Any], model, task, obs_normalizer=None):
+    """The policy of a model of this config on ``task`` (a learned gate flies the analytic law
+    with the model's transmit decisions); ``obs_normalizer``: the observation statistics of a
+    saved model (a live one uses its training env's)."""
+    if cfg["env"]["kind"] == "leader_gate":
+        from agents.learned_gate import LearnedGatePolicy
+
+        return LearnedGatePolicy(model, task, cfg, obs_normalizer)
     from agents.trained import TrainedPolicy
 
+    return TrainedPolicy(model, task, cfg, obs_normalizer)
+
+
+def add_gate_cost(cfg: dict[str, Any], metrics: dict[str, Any]) -> dict[str, Any]:
+    """``leader_gate`` runs: ``gate_cost``, the mean per-step cost the gate was trained against
+    (:func:`agents.learned_gate.gate_cost`), from the formation error and the bits sent."""
+    if cfg["env"]["kind"] == "leader_gate":
+        from agents.learned_gate import gate_cost
+
+        metrics["gate_cost"] = gate_cost(cfg, metrics)
+    return metrics
+
+
+def evaluate_policies(
+    cfg: dict[str, Any],
+    model,
+    analytic: bool = True,
+    task=None,
+    seed: int | None = None,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Metrics of the model (``"trained"``), of the ``extra`` ``(model, obs_normalizer)`` by name
+    and of the analytic
+    controller (:func:`reference_policies`) on the config's seeded episodes (``seed + i``;
+    default ``eval.seed``, the validation episodes; one per sub-env of ``task``)."""
     kind, ev = cfg["env"]["kind"], cfg["eval"]
     if task is None:
         task = make_eval_task(kind, ev["episodes"], {**cfg["env"]["options"], **ev["options"]})
-    seeds = ev["seed"] + np.arange(ev["episodes"])
-    policies: dict[str, Any] = {"trained": TrainedPolicy(model, task, cfg)}
+    seeds = (ev["seed"] if seed is None else seed) + np.arange(task.num_envs)
+    policies: dict[str, Any] = {"trained": trained_policy(cfg, model, task)}
+    for name, (other, norm) in (extra or {}).items():
+        policies[name] = trained_policy(cfg, other, task, norm)
     if analytic:
-        for variant in ("paper", "feedforward"):
-            policies[f"analytic_{variant}"] = AnalyticPolicy(task, variant=variant)
+        policies.update(reference_policies(kind, task))
     agents = _return_agents(kind, task)
     return {
-        name: episode_metrics(run_episodes(task, pol, seeds), agents)
+        name: add_gate_cost(cfg, episode_metrics(run_episodes(task, pol, seeds), agents))
         for name, pol in policies.items()
     }
 
@@ -314,8 +370,11 @@ def _build_env(cfg: dict[str, Any], ckpt):
         env.get("leader_variant", "paper"),
         normalize_reward=cfg["normalize_reward"],
         gamma=float(algo["hyperparameters"].get("gamma", 0.99)),
+        gate=env.get("gate"),
+        normalize_observation=cfg["normalize_observation"],
     )
-    if ckpt is not None and ckpt.vecnormalize is not None and cfg["normalize_reward"]:
+    normalized = cfg["normalize_reward"] or cfg["normalize_observation"]
+    if ckpt is not None and ckpt.vecnormalize is not None and normalized:
         from stable_baselines3.common.vec_env import VecNormalize
 
         venv = VecNormalize.load(str(ckpt.vecnormalize), venv.venv)
@@ -324,12 +383,15 @@ def _build_env(cfg: dict[str, Any], ckpt):
 
 
 def _clear_run(out: Path) -> None:
-    """--overwrite: remove the previous run's checkpoints and TensorBoard logs."""
+    """--overwrite: remove the previous run's checkpoints, best model and TensorBoard logs (a
+    stale best model must never stand for the new run)."""
     import shutil
 
     for name in ("checkpoints", "tensorboard"):
         if (out / name).is_dir():
             shutil.rmtree(out / name)
+    for name in ("best_model.zip", "best.json", "vecnormalize.pkl", "best_vecnormalize.pkl"):
+        (out / name).unlink(missing_ok=True)
 
 
 class TrainingInterrupted(Exception):
@@ -376,6 +438,9 @@ def train(plan: Plan) -> dict[str, Any]:
         ev["every_steps"],
         lambda m: evaluate_policies(cfg, m, analytic=False, task=eval_task)["trained"],
         append=resumed,
+        select=ev["select"],
+        on_best=lambda m, metrics: _save_best(out, m, metrics, ev["select"]),
+        best=_previous_best(out) if resumed else None,
     )
     checkpoints = CheckpointCallback(out / "checkpoints", cfg["checkpoint_every_steps"])
     callbacks = [episodes_cb, periodic, EnvTermsCallback(venv), checkpoints]
@@ -401,18 +466,46 @@ def train(plan: Plan) -> dict[str, Any]:
     wall = time.perf_counter() - t0
     checkpoints.save(model)  # the final state (replaces one saved at the same step count)
     model.save(out / "model.zip")
+    _save_obs_stats(model, out / "vecnormalize.pkl")
+    if periodic.last_eval_steps != int(model.num_timesteps):
+        periodic.evaluate_now()  # the final model competes for best too
     model.logger.close()
     venv.close()
     t1 = time.perf_counter()
     steps = int(model.num_timesteps) - start
+    best = _previous_best(out, full=True)
+    best_model = algo_class(algo["name"]).load(str(out / "best_model.zip"), device=cfg["device"])
+    best_obs = load_obs_normalizer(out / "best_model.zip")
+    test_task = make_eval_task(
+        env["kind"], ev["test_episodes"], {**env["options"], **ev["options"]}
+    )
     result: dict[str, Any] = {
         "kind": env["kind"],
         "algo": algo["name"],
         "timesteps": int(model.num_timesteps),
-        "episodes": ev["episodes"],
-        "seeds": (ev["seed"] + np.arange(ev["episodes"])).tolist(),
+        "episodes": ev["test_episodes"],
+        "seeds": (ev["test_seed"] + np.arange(ev["test_episodes"])).tolist(),
+        "validation_seeds": (ev["seed"] + np.arange(ev["episodes"])).tolist(),
         "eval_options": {**env["options"], **ev["options"]},
-        "policies": evaluate_policies(cfg, model, task=eval_task),
+        "best": best,
+        "policies": evaluate_policies(
+            cfg,
+            model,
+            task=test_task,
+            seed=ev["test_seed"],
+            extra={"trained_best": (best_model, best_obs)},
+        ),
+        # the analytic law on the validation episodes: the reference of eval_log.csv's curve
+        "validation_reference": {
+            name: add_gate_cost(
+                cfg,
+                episode_metrics(
+                    run_episodes(eval_task, pol, ev["seed"] + np.arange(ev["episodes"])),
+                    _return_agents(env["kind"], eval_task),
+                ),
+            )
+            for name, pol in reference_policies(env["kind"], eval_task).items()
+        },
     }
     result["training"] = {
         "wall_time_s": wall,
@@ -435,20 +528,53 @@ def train(plan: Plan) -> dict[str, Any]:
     return result
 
 
+def _save_best(out: Path, model, metrics: dict[str, Any], select: str) -> None:
+    """Keep ``model`` as ``best_model.zip`` with ``best.json`` (its step count and validation
+    metrics) and, with observation normalisation, its statistics (``best_vecnormalize.pkl``)."""
+    model.save(out / "best_model.zip")
+    _save_obs_stats(model, out / "best_vecnormalize.pkl")
+    best = {"timesteps": int(model.num_timesteps), "select": select, "value": metrics[select],
+            "validation": metrics}  # fmt: skip
+    (out / "best.json").write_text(json.dumps(json_safe(best), indent=2))
+
+
+def _save_obs_stats(model, path: Path) -> None:
+    """The observation statistics the model acts with, when it was trained on normalised
+    observations (read back by ``agents.TrainedPolicy.load``)."""
+    vn = model.get_vec_normalize_env()
+    if vn is not None and vn.norm_obs:
+        vn.save(str(path))
+
+
+def _previous_best(out: Path, full: bool = False):
+    """The selection value of the best model saved in ``out`` (``full``: all of best.json);
+    None when there is none."""
+    path = out / "best.json"
+    if not path.is_file():
+        return None
+    best = json.loads(path.read_text())
+    return best if full else best["value"]
+
+
 def summary(result: dict[str, Any]) -> str:
     """A few lines comparing the policies of ``eval.json``."""
     tr = result["training"]
     lines = [
         f"trained {result['timesteps']} steps in {tr['wall_time_s']:.1f} s "
         f"({tr['steps_per_s']:.0f} steps/s, {tr['train_episodes']} training episodes); "
-        f"evaluation on {result['episodes']} seeded episodes:"
+        f"evaluation on {result['episodes']} held-out test episodes (seeds "
+        f"{result['seeds'][0]}..{result['seeds'][-1]}); best model (trained_best): "
+        f"{result['best']['timesteps']} steps, by validation {result['best']['select']}:"
     ]
     for name, m in result["policies"].items():
         ds = m["mean_abs_delta_s_m"]
-        ds_txt = "" if ds is None or not math.isfinite(ds) else f", mean |Delta s| {ds:.3f} m"
+        ds_txt = "" if ds is None or not math.isfinite(ds) else f", mean |Delta s| {ds:.4f} m"
+        bits = m.get("bits_per_s")
+        if bits is not None and math.isfinite(bits):
+            ds_txt += f", {bits:.1f} bit/s"
         lines.append(
             f"  {name:>22}: return {m['mean_return']:9.2f}, mean |y_e| "
-            f"{m['mean_abs_y_e_m']:.3f} m, max |y_e| {m['max_abs_y_e_m']:.2f} m{ds_txt}, "
+            f"{m['mean_abs_y_e_m']:.4f} m, max |y_e| {m['max_abs_y_e_m']:.2f} m{ds_txt}, "
             f"lost {m['lost_frac']:.0%}"
         )
     return "\n".join(lines)
@@ -466,8 +592,8 @@ def main(argv: list[str] | None = None) -> int:
               f"continue with: python -m train.train_sb3 --out {e.out} --resume")  # fmt: skip
         return 130
     print(summary(result))
-    written = ["model.zip", "config.yaml", "checkpoints/", "train_log.csv", "eval.json",
-               "learning_curve.png"]  # fmt: skip
+    written = ["model.zip", "best_model.zip", "best.json", "config.yaml", "checkpoints/",
+               "train_log.csv", "eval_log.csv", "eval.json", "learning_curve.png"]  # fmt: skip
     if plan.cfg["tensorboard"]:
         written.append("tensorboard/")
     print(f"wrote {', '.join(written)} to {plan.out}")

@@ -106,6 +106,7 @@ class BaseTask:
             options.curvature_preview_m,
             self.shared_observation,
             learned_message,
+            options.fine_error_scale_m,
         )
         self.action_map = ActionMap(self.sim.model, transmit_gate, learned_message)
         self.obs_dim, self.act_dim = self.layout.dim, self.action_map.dim

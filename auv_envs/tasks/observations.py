@@ -45,6 +45,36 @@ Shared part (formation only), appended in this order:
   defaults), bound +-1, exact: constants of the mission so that a follower can compute
   Delta s = g_n(s_1 - l0) - s with ``s`` of the own part.
 
+Fine error features (only with the option ``fine_error_scale_m=f``), appended last, after the
+shared part, so that every other index is unchanged:
+
+=====  ==================  =====================================================  ======  =====
+idx    name                value                                                  bound   exact
+=====  ==================  =====================================================  ======  =====
+-3     ``s_e_fine``        ``tanh(s_e / f)``                                      +-1     no
+-2     ``y_e_fine``        ``tanh(y_e / f)``                                      +-1     no
+-1     ``psi_e_fine``      ``tanh(psi_e / (f / 5 m))``: the course error that     +-1     no
+                           closes a lateral error of f over 5 m of travel
+=====  ==================  =====================================================  ======  =====
+
+In a formation (the shared part present, ``message_mode="arc_length"``) two more follow:
+
+=====  ==================  =====================================================  ======  =====
+-2     ``lead_gap``        ``clip(g / 16 m)``                                     +-1     no
+-1     ``lead_gap_fine``   ``tanh(g / f)``                                        +-1     no
+=====  ==================  =====================================================  ======  =====
+
+with ``g = sigma_1,rx + v_1^d age - l0 - sigma``: the leader's generalised along-path length as
+last received from the leader (vehicle 0), dead-reckoned over the age of the message as the
+followers' controller does, minus the agent's own along-track offset and own generalised
+along-path length. ``Delta s = g (1 - d c_c)`` to first order: the follower's coordination error
+as it can know it, resolved to the centimetre (``msg_0 / L`` resolves 1e-4 of L = 512 m). 0 for
+the leader itself, before the first reception, and in ``"learned"`` message mode.
+
+They are the own errors of the first rows, saturating at a few ``f``: a 5 cm error is
+``tanh(0.1) = 0.0997`` at f = 0.5 m, where ``y_e / 16 m`` gives 0.003, too fine a difference for
+a small network's first layer to resolve. The policy thus sees both scales.
+
 The age is what the receiver can know. Without timestamps (the default) a message says nothing
 about when it left, so ``age_<j>`` is the time since its *reception* ``t - last_rx_time_s``; with
 a timestamped channel (``ChannelConfig(timestamped=True)``: every message carries its sending
@@ -76,6 +106,7 @@ CURV_SCALE = 1.0 / 16.0
 DEPTH_SCALE = 16.0
 AGE_SCALE = 4.0
 AGE_BOUND = 16.0
+FINE_COURSE_DISTANCE_M = 5.0  # psi_e_fine = tanh(psi_e / (f / this))
 
 
 class PathSampler:
@@ -142,6 +173,7 @@ class ObservationLayout:
         preview_m: arc lengths ahead of the target for the curvature preview (m).
         shared: append the formation's shared part.
         learned_message: the message values are raw action values (no arc-length scaling).
+        fine_error_scale_m: append the fine error features at this scale (m); None: none.
     """
 
     def __init__(
@@ -151,6 +183,7 @@ class ObservationLayout:
         preview_m: tuple[float, ...],
         shared: bool,
         learned_message: bool = False,
+        fine_error_scale_m: float | None = None,
     ):
         cfg = sim.config
         V = sim.n_vehicles
@@ -214,6 +247,23 @@ class ObservationLayout:
             high += [1.0, 1.0]
             lane = np.stack([sim.lateral_offsets, sim.along_track_offsets], -1)
             self._lane = lane / self.lane_scale_m  # (V, 2)
+        self.fine_error_scale_m = fine_error_scale_m
+        self._fine_start = len(names)
+        self._gap = False
+        if fine_error_scale_m is not None:
+            f = float(fine_error_scale_m)
+            names += ["s_e_fine", "y_e_fine", "psi_e_fine"]
+            #: the divisors of s_e, y_e, psi_e inside tanh (m, m, rad)
+            self._fine_div = np.array([f, f, f / FINE_COURSE_DISTANCE_M])
+            scales += [1.0, 1.0, 1.0]
+            low += [-1.0] * 3
+            high += [1.0] * 3
+            self._gap = shared and V > 1
+            if self._gap:
+                names += ["lead_gap", "lead_gap_fine"]
+                scales += [1.0, 1.0]
+                low += [-1.0] * 2
+                high += [1.0] * 2
         self.names = tuple(names)
         self.index = {n: i for i, n in enumerate(names)}
         self.dim = len(names)
@@ -235,6 +285,36 @@ class ObservationLayout:
 
     def build(self, sim: Simulator) -> np.ndarray:
         """The observation array ``(num_envs, n_agents, dim)`` of the simulator's current state."""
+        if self.fine_error_scale_m is None:
+            return self._build_base(sim)
+        base = self._build_base(sim)
+        o = sim.observables()
+        out = np.empty(base.shape[:-1] + (self.dim,))
+        out[..., : self._fine_start] = base
+        fine = out[..., self._fine_start : self._fine_start + 3]
+        fine[..., 0], fine[..., 1], fine[..., 2] = o.s_e, o.y_e, o.psi_e
+        np.tanh(fine / self._fine_div, out=fine)
+        if self._gap:
+            g = self._lead_gap(sim, o)
+            out[..., -2] = np.clip(g / ERR_SCALE, -1.0, 1.0)
+            out[..., -1] = np.tanh(g / self.fine_error_scale_m)
+        return out
+
+    def _lead_gap(self, sim: Simulator, o) -> np.ndarray:
+        """``(E, V)`` the dead-reckoned gap to the leader's message (m, see the docstring)."""
+        if self.learned_message:
+            return np.zeros((sim.num_envs, self.n_agents))
+        ch = sim.channel
+        ref = _age_reference_s(ch)[:, 0, :]  # (E, V) from the leader to every receiver
+        never = ref == -np.inf
+        age = sim.time_s[:, None] - np.where(never, 0.0, ref)
+        g = ch.last_value[:, 0, :] + self.leader_speed * age - sim.along_track_offsets - o.sigma
+        g = np.where(never, 0.0, g)
+        g[:, 0] = 0.0
+        return g
+
+    def _build_base(self, sim: Simulator) -> np.ndarray:
+        """Every component but the fine error features."""
         if self._use_kernel:
             return self._build_compiled(sim)
         o = sim.observables()
@@ -269,7 +349,7 @@ class ObservationLayout:
     def _build_compiled(self, sim: Simulator) -> np.ndarray:
         sim.observables()  # fills sim._obs_buffer
         E, V = sim.num_envs, sim.n_vehicles
-        out = np.empty((E, V, self.dim))
+        out = np.empty((E, V, self._fine_start))
         p = self._paths
         tk.own_observation(
             sim.state, sim._obs_buffer, p.table, p.lengths, p.ds, p.n_samples, p.kmax,

@@ -21,6 +21,10 @@ Keywords shared by every env (SI units):
   and ``randomize_start=False`` to zero its noise;
 * ``episode_length_s``, ``lost_distance_m``, ``reward_weights`` (dict or weights dataclass),
   ``curvature_preview_m`` (arc lengths ahead of the target for the curvature preview);
+* ``fine_error_scale_m`` (None, the default, or a scale f in [0.001, 100] m): append the
+  saturating error features ``tanh(s_e / f)``, ``tanh(y_e / f)``, ``tanh(psi_e 5 m / f)`` to the
+  observation (:mod:`auv_envs.tasks.observations`), so that a learned policy sees centimetre
+  errors (at f = 0.5 m a 5 cm error is 0.1, against 0.003 in ``y_e / 16 m``);
 * ``altitudes_m`` (scalar or one per vehicle): height above the local seabed (> 0 m, at most the
   seabed's smallest depth under the vehicle's lane, so that no path lies above the surface);
 * ``camera``: the inspection cameras (dict or :class:`~auv_envs.tasks.coverage.CameraConfig`:
@@ -89,6 +93,9 @@ __all__ = [
 MESSAGE_MODES = ("arc_length", "learned")
 LEADER_FAILURE_MODES = ("stop", "silent")
 DEFAULT_PREVIEW_M = (5.0, 10.0, 20.0, 40.0)
+#: options that change only what agents observe, never the simulated episode: a trained model's
+#: values of them are applied to an evaluation scenario (``baselines.benchmark``)
+OBSERVATION_OPTIONS = ("curvature_preview_m", "fine_error_scale_m")
 #: Default start of the single env: near the start of the pipeline, randomised at every reset.
 SINGLE_START = StartConfig(
     positions_m=None,
@@ -261,6 +268,7 @@ class _TaskOptions:
     curvature_preview_m: tuple[float, ...] = DEFAULT_PREVIEW_M
     terminate_on_grounding: bool = True
     camera: CameraConfig | None = None
+    fine_error_scale_m: float | None = None
 
     def _validate_common(self) -> None:
         sim = self.sim  # type: ignore[attr-defined]
@@ -290,6 +298,8 @@ class _TaskOptions:
             check_positive(f"curvature_preview_m[{i}]", p, "m") for i, p in enumerate(prev)
         )
         object.__setattr__(self, "curvature_preview_m", prev)
+        if self.fine_error_scale_m is not None:
+            check_range("fine_error_scale_m", self.fine_error_scale_m, 1e-3, 100.0, unit="m")
 
     @property
     def max_steps(self) -> int:

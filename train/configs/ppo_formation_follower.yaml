@@ -5,6 +5,9 @@
 env:
   kind: formation_follower
   options:
+    fine_error_scale_m: 0.5   # tanh(s_e / 0.5 m), tanh(y_e / 0.5 m), tanh(psi_e / 0.1 rad) appended
+                              # to the observation: centimetre errors become visible (without
+                              # them PPO stalled at 3-4x the analytic law's steady error)
     pipeline: paper           # the analytic vehicles need one known pipeline (no "random")
     episode_length_s: 120.0   # shorter than the paper's 300 s: more starts per budget
     position_noise_m: 5.0     # noise around the paper's initial positions

@@ -9,6 +9,9 @@ env:
   kind: formation_residual
   leader_variant: paper
   options:
+    fine_error_scale_m: 0.5   # tanh(s_e / 0.5 m), tanh(y_e / 0.5 m), tanh(psi_e / 0.1 rad) appended
+                              # to the observation: centimetre errors become visible (without
+                              # them PPO stalled at 3-4x the analytic law's steady error)
     residual:                 # removed from the options before the env is built
       scale: 0.2
       variant: feedforward

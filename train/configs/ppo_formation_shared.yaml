@@ -7,6 +7,9 @@ env:
   kind: formation_shared
   leader_variant: paper       # the leader's law is the same in both variants
   options:
+    fine_error_scale_m: 0.5   # tanh(s_e / 0.5 m), tanh(y_e / 0.5 m), tanh(psi_e / 0.1 rad) appended
+                              # to the observation: centimetre errors become visible (without
+                              # them PPO stalled at 3-4x the analytic law's steady error)
     pipeline: paper
     episode_length_s: 120.0
     position_noise_m: 5.0
@@ -29,7 +32,7 @@ algo:
     activation_fn: tanh
     log_std_init: -1.0
 normalize_reward: true
-total_timesteps: 1000000      # counted in slot transitions (2 per scenario step)
+total_timesteps: 6000000      # counted in slot transitions (2 per scenario step)
 num_envs: 16                  # scenarios
 seed: 0
 device: cpu
@@ -38,6 +41,6 @@ checkpoint_every_steps: 250000  # checkpoints/model_<steps>.zip (--resume contin
 tensorboard: true           # SB3's logger into OUT/tensorboard (tensorboard --logdir OUT)
 eval:
   episodes: 8                 # formation episodes; the return is the followers' mean
-  every_steps: 250000
+  every_steps: 500000
   seed: 10000
   options: {}

@@ -4,6 +4,9 @@
 env:
   kind: pipeline
   options:
+    fine_error_scale_m: 0.5   # tanh(s_e / 0.5 m), tanh(y_e / 0.5 m), tanh(psi_e / 0.1 rad) appended
+                              # to the observation: centimetre errors become visible (without
+                              # them PPO stalled at 3-4x the analytic law's steady error)
     pipeline: random          # one of the 5 built-in shapes per episode: generalise across them
     episode_length_s: 200.0   # the env's default (paper: 300 s); long enough to see the whole
                               # arc-length range of the benchmark's missions
@@ -39,7 +42,7 @@ algo:
     log_std_init: -1.0        # std 0.37 in the [-1, 1] action box: calm first rollouts
 normalize_reward: true        # returns span -3e4 (lost early) .. +1e2: without scaling the value
                               # function lags and PPO learns several times slower (measured)
-total_timesteps: 3500000
+total_timesteps: 3000000
 num_envs: 32
 seed: 0
 device: cpu

@@ -7,6 +7,9 @@
 env:
   kind: pipeline_residual
   options:
+    fine_error_scale_m: 0.5   # tanh(s_e / 0.5 m), tanh(y_e / 0.5 m), tanh(psi_e / 0.1 rad) appended
+                              # to the observation: centimetre errors become visible (without
+                              # them PPO stalled at 3-4x the analytic law's steady error)
     residual:                 # removed from the options before the env is built
       scale: 0.2              # the correction moves each normalised action by at most 0.2
       variant: feedforward    # speed law (single AUV: no followers, same as paper)

@@ -4,6 +4,9 @@
 env:
   kind: pipeline
   options:
+    fine_error_scale_m: 0.5   # tanh(s_e / 0.5 m), tanh(y_e / 0.5 m), tanh(psi_e / 0.1 rad) appended
+                              # to the observation: centimetre errors become visible (without
+                              # them PPO stalled at 3-4x the analytic law's steady error)
     pipeline: random
     episode_length_s: 200.0
     randomize_start: true

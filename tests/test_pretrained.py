@@ -1,0 +1,98 @@
+"""The shipped models of agents/pretrained/: they load by name, run, and reproduce their
+saved evaluation; train.ship writes that layout."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from agents import TrainedPolicy  # noqa: E402
+from agents.trained import PRETRAINED_DIR, pretrained_names  # noqa: E402
+from train import ship as ship_mod  # noqa: E402
+from train.envs import make_eval_task  # noqa: E402
+from train.evaluation import run_episodes  # noqa: E402
+
+SHIPPED = pretrained_names()
+#: what the issue asks to ship: a single-AUV model, a residual one, shared followers, a gate
+REQUIRED_KINDS = {"pipeline", "pipeline_residual", "formation_shared", "leader_gate"}
+
+
+def _config(name: str) -> dict:
+    return yaml.safe_load((PRETRAINED_DIR / name / "config.yaml").read_text())
+
+
+def test_registry_lists_exactly_the_shipped_folders():
+    registry = yaml.safe_load((PRETRAINED_DIR / "registry.yaml").read_text()) or {}
+    assert set(registry) == set(SHIPPED)
+    kinds = {entry["kind"] for entry in registry.values()}
+    assert REQUIRED_KINDS <= kinds, f"missing shipped kinds {REQUIRED_KINDS - kinds}"
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_model_files(name):
+    folder = PRETRAINED_DIR / name
+    assert (folder / "model.zip").stat().st_size <= ship_mod.MAX_MODEL_BYTES
+    cfg = _config(name)
+    assert int((folder / "seed").read_text()) == cfg["seed"]
+    ev = json.loads((folder / "evaluation.json").read_text())
+    assert "auv_envs" in ev["versions"] and ev["episodes"] >= 1
+    assert json.loads((folder / "eval.json").read_text())["training"]["wall_time_s"] <= 15 * 60
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_model_runs_one_deterministic_episode(name):
+    cfg = _config(name)
+    kind = cfg["env"]["kind"]
+    opts = {**cfg["env"]["options"], "episode_length_s": 20.0}
+    runs = []
+    for _ in range(2):
+        task = make_eval_task(kind, 1, opts)
+        policy = TrainedPolicy.load(name, task)
+        ro = run_episodes(task, policy, np.array([123]))
+        assert np.isfinite(ro.y_e).all() and not ro.lost.any()
+        runs.append(ro)
+    np.testing.assert_array_equal(runs[0].y_e, runs[1].y_e)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_model_reproduces_its_evaluation(name):
+    saved = json.loads((PRETRAINED_DIR / name / "evaluation.json").read_text())
+    again = ship_mod.evaluate_shipped(PRETRAINED_DIR / name)
+    for key, value in saved["metrics"].items():
+        if isinstance(value, float) and np.isfinite(value):
+            assert again[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
+
+
+def test_ship_writes_the_layout(tmp_path):
+    """train.ship on a tiny run: the folder, the registry entry, the reproducible evaluation."""
+    from test_train import tiny_config, train_tiny
+
+    run = train_tiny(tmp_path, "tiny", tiny_config("pipeline"))
+    dest = tmp_path / "pretrained"
+    dest.mkdir()
+    (dest / "registry.yaml").write_text("# header kept\n{}\n")
+    folder = ship_mod.ship(run, "tiny_ppo", description="a test", episodes=2, dest=dest)
+    for f in ("model.zip", "config.yaml", "eval.json", "best.json", "seed", "evaluation.json"):
+        assert (folder / f).is_file(), f
+    text = (dest / "registry.yaml").read_text()
+    assert text.startswith("# header kept")
+    entry = yaml.safe_load(text)["tiny_ppo"]
+    assert entry["kind"] == "pipeline" and entry["description"] == "a test"
+    best = json.loads((run / "best.json").read_text())
+    assert entry["timesteps"] == best["timesteps"] and entry["model"] == "best"
+    assert (folder / "model.zip").read_bytes() == (run / "best_model.zip").read_bytes()
+    saved = json.loads((folder / "evaluation.json").read_text())
+    again = ship_mod.evaluate_shipped(folder)
+    assert again["mean_abs_y_e_m"] == pytest.approx(saved["metrics"]["mean_abs_y_e_m"], rel=1e-9)
+    with pytest.raises(ValueError, match="exists"):
+        ship_mod.ship(run, "tiny_ppo", episodes=2, dest=dest)
+    with pytest.raises(ValueError, match="--name"):
+        ship_mod.ship(run, "bad name!", episodes=2, dest=dest)
+    with pytest.raises(FileNotFoundError, match="missing"):
+        ship_mod.ship(Path(tmp_path / "nothing"), "x", dest=dest)

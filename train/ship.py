@@ -1,0 +1,166 @@
+"""Ship a trained run as a pretrained model: ``agents/pretrained/NAME/``, loadable by name.
+
+``python -m train.ship --run runs/ppo_pipeline_s1 --name ppo_pipeline [--which best]
+[--description TEXT] [--episodes 4]`` copies into ``agents/pretrained/NAME/`` (layout:
+``agents/pretrained/README.md``):
+
+* ``model.zip``: the run's best model (``best_model.zip``, chosen on the validation episodes;
+  ``--which last``: the final ``model.zip``), at most 5 MB;
+* ``vecnormalize.pkl``: its observation statistics, for a run with ``normalize_observation``;
+* ``config.yaml``, ``eval.json`` (the run's test evaluation: last, best and the analytic law),
+  ``best.json`` and ``seed`` (the training seed, one line);
+* ``evaluation.json``: the shipped model re-evaluated now on ``--episodes`` test episodes
+  (seeds ``eval.test_seed + i`` of the config) with the package versions; re-running that
+  evaluation (:func:`evaluate_shipped`) reproduces it (``tests/test_pretrained.py``);
+
+and adds ``NAME`` to ``agents/pretrained/registry.yaml`` with the description, the env kind,
+the algorithm, the seed, the step count and the evaluation figures. An existing ``NAME`` is
+replaced only with ``--overwrite``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.cli import ArgumentParser, run_main
+from baselines.config_files import load_yaml, save_yaml
+from train.config import json_safe, package_versions
+
+__all__ = ["MAX_MODEL_BYTES", "evaluate_shipped", "main", "ship"]
+
+MAX_MODEL_BYTES = 5 * 1024 * 1024
+#: figures of the evaluation copied into the registry
+REGISTRY_METRICS = ("mean_abs_y_e_m", "steady_abs_y_e_m", "mean_abs_delta_s_m", "bits_per_s",
+                    "mean_return", "lost_frac")  # fmt: skip
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = ArgumentParser(
+        prog="python -m train.ship",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--run", type=Path, required=True, help="training run folder (train_sb3 --out)")
+    p.add_argument("--name", required=True, help="shipped name (letters, digits, _ . -)")
+    p.add_argument("--which", choices=("best", "last"), default="best",
+                   help="the best model on the validation episodes, or the final one")  # fmt: skip
+    p.add_argument("--description", default="", help="one line for registry.yaml")
+    p.add_argument("--episodes", type=int, default=4,
+                   help="test episodes of the shipped evaluation (evaluation.json)")  # fmt: skip
+    p.add_argument("--overwrite", action="store_true", help="replace a shipped NAME")
+    p.add_argument("--dest", type=Path, default=None,
+                   help="pretrained folder (default: the package's agents/pretrained)")  # fmt: skip
+    return p.parse_args(argv)
+
+
+def evaluate_shipped(folder: Path, episodes: int | None = None) -> dict[str, Any]:
+    """Evaluate the model of ``folder`` (a shipped model or a run) on the test episodes of its
+    config (``episodes`` of them from ``eval.test_seed``; default: as in its
+    ``evaluation.json``); returns its metrics (``train.evaluation.episode_metrics``)."""
+    import torch
+
+    from agents.trained import TrainedPolicy  # noqa: F401  (loads leader_gate models too)
+    from train.envs import make_eval_task
+    from train.evaluation import episode_metrics, run_episodes
+    from train.train_sb3 import _return_agents, add_gate_cost
+
+    folder = Path(folder)
+    cfg = load_yaml(folder / "config.yaml")
+    if episodes is None:
+        episodes = int(json.loads((folder / "evaluation.json").read_text())["episodes"])
+    ev, env = cfg["eval"], cfg["env"]
+    torch.set_num_threads(1)
+    task = make_eval_task(env["kind"], episodes, {**env["options"], **ev["options"]})
+    policy = TrainedPolicy.load(folder, task)
+    seeds = int(ev["test_seed"]) + np.arange(episodes)
+    ro = run_episodes(task, policy, seeds)
+    return add_gate_cost(cfg, episode_metrics(ro, _return_agents(env["kind"], task)))
+
+
+def ship(run: Path, name: str, which: str = "best", description: str = "", episodes: int = 4,
+         overwrite: bool = False, dest: Path | None = None) -> Path:  # fmt: skip
+    """Copy the run into ``dest/NAME`` and register it (module docstring); returns the folder."""
+    from agents.trained import _NAME, PRETRAINED_DIR
+
+    run = Path(run)
+    dest = Path(dest) if dest is not None else PRETRAINED_DIR
+    if not _NAME.fullmatch(name):
+        raise ValueError(f"--name must be letters, digits, '_', '.', '-', got {name!r}")
+    src = run / ("best_model.zip" if which == "best" else "model.zip")
+    for need in (src, run / "config.yaml", run / "eval.json"):
+        if not need.is_file():
+            raise FileNotFoundError(f"{need} is missing: is {run} a finished train_sb3 run?")
+    if src.stat().st_size > MAX_MODEL_BYTES:
+        raise ValueError(
+            f"{src} is {src.stat().st_size / 2**20:.1f} MB; shipped models are <= 5 MB"
+        )
+    if episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    folder = dest / name
+    if folder.exists() and not overwrite:
+        raise ValueError(f"{folder} exists: --overwrite replaces it")
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    shutil.copyfile(src, folder / "model.zip")
+    stats = run / ("best_vecnormalize.pkl" if which == "best" else "vecnormalize.pkl")
+    if stats.is_file():  # observation statistics of a normalize_observation run
+        shutil.copyfile(stats, folder / "vecnormalize.pkl")
+    for f in ("config.yaml", "eval.json", "best.json"):
+        if (run / f).is_file():
+            shutil.copyfile(run / f, folder / f)
+    cfg = load_yaml(run / "config.yaml")
+    (folder / "seed").write_text(f"{int(cfg['seed'])}\n")
+    metrics = evaluate_shipped(folder, episodes)
+    evaluation = {
+        "episodes": episodes,
+        "seeds": (int(cfg["eval"]["test_seed"]) + np.arange(episodes)).tolist(),
+        "model": which,
+        "metrics": metrics,
+        "versions": package_versions("stable_baselines3", "torch"),
+    }
+    (folder / "evaluation.json").write_text(json.dumps(json_safe(evaluation), indent=2))
+    registry_path = dest / "registry.yaml"
+    registry = (load_yaml(registry_path) if registry_path.is_file() else {}) or {}
+    best = json.loads((run / "best.json").read_text()) if (run / "best.json").is_file() else {}
+    steps = best.get("timesteps") if which == "best" else None
+    if steps is None:
+        steps = json.loads((run / "eval.json").read_text()).get("timesteps")
+    registry[name] = json_safe(
+        {
+            "description": description or f"{cfg['algo']['name']} on {cfg['env']['kind']}",
+            "kind": cfg["env"]["kind"],
+            "algo": cfg["algo"]["name"],
+            "seed": int(cfg["seed"]),
+            "timesteps": steps,
+            "model": which,
+            "test_episodes": episodes,
+            "test": {k: metrics[k] for k in REGISTRY_METRICS if k in metrics},
+        }
+    )
+    header = ""
+    if registry_path.is_file():
+        lines = registry_path.read_text().splitlines(keepends=True)
+        header = "".join(line for line in lines if line.startswith("#"))
+    save_yaml(dict(sorted(registry.items())), registry_path)
+    registry_path.write_text(header + registry_path.read_text())
+    return folder
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    folder = ship(args.run, args.name, args.which, args.description, args.episodes,
+                  args.overwrite, args.dest)  # fmt: skip
+    print(f"shipped {args.run} as {folder} (TrainedPolicy.load({args.name!r}, env))")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_main(main))
