@@ -67,3 +67,83 @@ def test_compiled_formation_terms_equal_numpy() -> None:
         tk.HAVE_NUMBA = tk_have
     for a, b in zip(fast, ref, strict=True):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+
+
+def _equal(a, b, path: str = "") -> None:
+    """Same keys in the same order, same dtypes, same values (nested dicts of arrays)."""
+    if isinstance(a, dict):
+        assert list(a) == list(b), path
+        for k in a:
+            _equal(a[k], b[k], f"{path}/{k}")
+        return
+    assert a.dtype == b.dtype, path
+    np.testing.assert_array_equal(a, b, err_msg=path)
+
+
+def _stepped(cls, opts_cls, n_envs: int, steps: int, **kw):
+    opts = opts_cls.from_kwargs(position_noise_m=3.0, heading_noise_rad=0.3, **kw)
+    task = cls(opts, num_envs=n_envs)
+    task.reset(seeds=np.arange(n_envs))
+    rng = np.random.default_rng(3)
+    for _ in range(steps):
+        task.step(rng.uniform(-1.2, 1.2, (n_envs, task.n_agents, task.act_dim)))
+    return task, rng
+
+
+CASES = [
+    ("formation", {}),
+    ("formation", {"n_followers": 6, "seabed": {"cross_slope_rad": 0.05}}),
+    ("formation", {"leader_failure_time": 3.0, "pipelines": ["paper", "s_curve"]}),
+    ("single", {}),
+]
+
+
+def _classes(kind):
+    from auv_envs.tasks.options import PipelineFollowingOptions
+    from auv_envs.tasks.pipeline_following import PipelineFollowingTask
+
+    if kind == "formation":
+        return FormationTask, FormationOptions
+    return PipelineFollowingTask, PipelineFollowingOptions
+
+
+@pytest.mark.parametrize(("kind", "kw"), CASES)
+def test_compiled_rewards_equal_numpy(kind, kw) -> None:
+    """The fused rewards/safety kernel gives the reference's infos and rewards bit for bit."""
+    task, rng = _stepped(*_classes(kind), 6, 80, **kw)
+    assert task.compiled_rewards
+    s_prev = task.sim.state[..., 8] - rng.uniform(0.0, 0.2, (6, task.n_agents))
+    a = rng.uniform(-1.0, 1.0, (6, task.n_agents, task.act_dim))
+    fast, fast_infos = task._rewards_compiled(s_prev, a)
+    fast_terms = task.last_terms
+    ref, ref_infos = task._rewards_numpy(None, s_prev, a)
+    np.testing.assert_array_equal(fast, ref)
+    np.testing.assert_array_equal(fast_terms, task.last_terms)
+    _equal(fast_infos, ref_infos)
+
+
+@pytest.mark.parametrize(("kind", "kw"), CASES)
+def test_reset_rows_equals_masked_reset_rows(kind, kw) -> None:
+    """reset_rows (work on the reset envs only) returns the masked rows of reset(mask), leaves
+    the task in the same state, and the runs continue bit for bit the same."""
+    import copy
+
+    task, rng = _stepped(*_classes(kind), 7, 60, **kw)
+    twin = copy.deepcopy(task)
+    mask = np.array([1, 0, 0, 1, 1, 0, 1], dtype=bool)
+    seeds = np.array([11, 12, 13, 14])
+    obs, infos = task.reset(seeds, mask)
+    rows_obs, rows_infos = twin.reset_rows(seeds, mask)
+    rows = np.flatnonzero(mask)
+    np.testing.assert_array_equal(obs[rows], rows_obs)
+    _equal({k: v[rows] for k, v in infos.items() if k != "reward_terms"},
+           {k: v for k, v in rows_infos.items() if k != "reward_terms"})  # fmt: skip
+    _equal({k: v[rows] for k, v in infos["reward_terms"].items()}, rows_infos["reward_terms"])
+    for name in ("last_terms", "last_delta_s", "last_slot_xyz"):
+        np.testing.assert_array_equal(getattr(task, name), getattr(twin, name), err_msg=name)
+    np.testing.assert_array_equal(task.coverage._seen, twin.coverage._seen)
+    for _ in range(40):
+        a = rng.uniform(-1.2, 1.2, (7, task.n_agents, task.act_dim))
+        one, two = task.step(a), twin.step(a)
+        for x, y in zip(one, two, strict=True):
+            _equal(x, y) if isinstance(x, dict) else np.testing.assert_array_equal(x, y)

@@ -370,6 +370,23 @@ class Simulator:
             )
         return self._obs
 
+    def observe_rows(self, rows: np.ndarray) -> np.ndarray:
+        """The compiled observables buffer ``(n, n_vehicles, 14)`` (``kernels.OBS_FIELDS``) of
+        the envs ``rows`` only (Numba backend): the same values as those rows of
+        :meth:`observables`, at a cost proportional to ``n``; the cache is left alone."""
+        n, V = rows.shape[0], self.n_vehicles
+        out = np.empty((n, V, len(kernels.OBS_FIELDS)))
+        b = self.bank
+        kernel = kernels.observe_parallel if n * V >= kernels.PARALLEL_THRESHOLD else (
+            kernels.observe_serial)  # fmt: skip
+        kernel(
+            self.state[rows], self.path_index[rows], self.lateral_offsets,
+            self.pipeline_bank.psi_start, self.pipeline_index[rows],
+            self.config.virtual_target_gain, self._tables, b.kmax, b.ds, b.n_samples, b.lengths,
+            out,
+        )  # fmt: skip
+        return out
+
     def sigma_of(self, s: np.ndarray) -> np.ndarray:
         """Pipeline arc length (m) at own-path arc lengths ``s`` (num_envs, n_vehicles)."""
         base = self.pipeline_bank.psi_start[self.pipeline_index][:, None]

@@ -5,7 +5,9 @@ it into an RL problem with no RL library and no Python loop over environments:
 
 * ``reset(seeds (n,), mask (num_envs,))`` resets the masked envs (all when None) with one seed
   each (``Simulator.reset``: per-env counter-based streams, so a batch equals N single envs bit
-  for bit) and returns ``(obs, infos)`` for the whole batch;
+  for bit) and returns ``(obs, infos)`` for the whole batch; ``reset_rows(seeds, mask)`` does
+  the same reset and returns only the masked rows, computing only them (the auto-resets of the
+  vector envs: O(number of envs reset), not O(batch));
 * ``step(actions (num_envs, n_agents, act_dim))`` returns ``obs (num_envs, n_agents, obs_dim)``,
   ``rewards (num_envs, n_agents)``, ``terminated (num_envs,)``, ``truncated (num_envs,)`` and
   ``infos``: a dict of ``(num_envs, n_agents)`` arrays (SI units) plus ``infos["reward_terms"]``,
@@ -16,6 +18,11 @@ Safety (every step, per vehicle): ``grounded`` when its depth reaches the seabed
 the cross slope times its distance from the pipeline); with more than one vehicle
 ``min_separation_m`` (3-D distance to the nearest other vehicle) and ``collision``
 (``min_separation_m < collision_distance_m``).
+
+With Numba (the simulator's ``"numba"`` backend) the safety checks, failures and reward terms
+of a step are one compiled kernel (``auv_envs.tasks.kernels.terms_serial`` / ``terms_parallel``
+above ``PARALLEL_THRESHOLD`` vehicles), bit for bit the NumPy reference ``_rewards_numpy``
+(``tests/test_task_kernels.py``).
 
 Inspection coverage (:mod:`auv_envs.tasks.coverage`): every step records which metres of
 pipeline each vehicle's camera images; the step that ends an episode adds ``infos["coverage"]``,
@@ -34,10 +41,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from auv_envs.core import kernels as ck
 from auv_envs.core import state as st
 from auv_envs.core.config import vehicle_names
-from auv_envs.core.simulator import Simulator
+from auv_envs.core.simulator import Observables, Simulator
 from auv_envs.core.world import seabed_depth_under
+from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import ActionMap, check_actions
 from auv_envs.tasks.coverage import CoverageTracker
 from auv_envs.tasks.observations import (
@@ -50,7 +59,7 @@ from auv_envs.tasks.observations import (
     ObservationLayout,
 )
 
-__all__ = ["BaseTask", "STATE_VEHICLE_NAMES"]
+__all__ = ["BaseTask", "STATE_VEHICLE_NAMES", "observables_of", "take_rows"]
 
 #: per-vehicle components of the global state (see :meth:`BaseTask.state`)
 STATE_VEHICLE_NAMES = (
@@ -81,6 +90,16 @@ INFO_KEYS = (
     "distance_to_target",
     "bits_sent",
 )
+
+
+def observables_of(ob: np.ndarray) -> Observables:
+    """The :class:`Observables` views of a compiled observables buffer ``(E, V, 14)``."""
+    return Observables(*(ob[..., i] for i in range(11)), target_xyz=ob[..., 11:14])
+
+
+def take_rows(infos: dict, rows: np.ndarray) -> dict:
+    """The rows ``rows`` of batched task infos (nested dicts too), as new arrays."""
+    return {k: take_rows(v, rows) if isinstance(v, dict) else v[rows] for k, v in infos.items()}
 
 
 class BaseTask:
@@ -162,6 +181,15 @@ class BaseTask:
             camera=options.camera,
             backend=self.sim.backend,
         )
+        #: rewards, safety and failures by one compiled kernel (else the NumPy reference)
+        self.compiled_rewards = tk.HAVE_NUMBA and self.sim.backend == "numba"
+        if self.compiled_rewards:
+            self._codes = np.array([tk.TERM_CODES.index(n) for n in self.term_names], np.int64)
+            self._ptab = ck.pack_tables(self.sim.pipeline_bank)
+            self._cmd_dim = self.action_map.command_dim
+            ch = self.sim.channel
+            self._bits_scale = ch.config.bandwidth_bps * self.dt_s if ch is not None else 1.0
+            self._span = max(self.near_miss_distance_m - self.collision_distance_m, 1e-9)
 
     # ------------------------------------------------------------------ spaces
     @property
@@ -190,8 +218,32 @@ class BaseTask:
         _, infos = self._rewards(zeros, None, np.zeros(self._action_shape))
         if kept is not None:  # envs that did not reset keep the values of their last step
             keep, terms, delta_s, slot = kept
+            self.last_terms = self.last_terms.copy()  # not the infos' reward_terms (views)
             self.last_terms[keep], self.last_delta_s[keep] = terms[keep], delta_s[keep]
             self.last_slot_xyz[keep] = slot[keep]
+        return obs, infos
+
+    def reset_rows(self, seeds: np.ndarray | None, mask: np.ndarray):
+        """Reset the envs of ``mask`` like :meth:`reset` and return ``(obs, infos)`` of those envs
+        only (``n = mask.sum()`` rows, in env order): bit for bit the rows of ``reset``'s
+        result, with work proportional to ``n`` (the compiled path; the NumPy reference
+        resets through :meth:`reset` and takes the rows). Vector envs auto-reset with it."""
+        mask = np.asarray(mask, dtype=bool)
+        rows = np.flatnonzero(mask)
+        fast = self.compiled_rewards and self.layout._use_kernel and hasattr(self, "last_terms")
+        if not fast:
+            obs, infos = self.reset(seeds, mask)
+            return obs[rows], take_rows(infos, rows)
+        if seeds is not None:
+            seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
+        self.sim.reset(seeds=seeds, mask=mask)
+        self._on_reset(mask)
+        self.coverage.reset(mask)
+        ob = self.sim.observe_rows(rows)
+        obs = self.layout.build(self.sim, rows=rows, ob=ob)
+        n = rows.shape[0]
+        _, infos = self._rewards_compiled(None, np.zeros((n, self.n_agents, self.act_dim)),
+                                          rows=rows, ob=ob)  # fmt: skip
         return obs, infos
 
     def step(self, actions: np.ndarray):
@@ -255,8 +307,8 @@ class BaseTask:
     def _transmit(self, a: np.ndarray):
         return None, None
 
-    def _extra_infos(self) -> dict[str, np.ndarray]:
-        """Hook: task-specific ``(num_envs, n_agents)`` infos."""
+    def _extra_infos(self, rows=None) -> dict[str, np.ndarray]:
+        """Hook: task-specific ``(num_envs, n_agents)`` infos (of the envs ``rows`` only)."""
         return {}
 
     def _before_sim(self, command: np.ndarray) -> np.ndarray:
@@ -272,10 +324,12 @@ class BaseTask:
         s = self.sim.state[:, 0, st.S]
         return s >= self.sim.bank.lengths[self.sim.path_index[:, 0]]
 
-    def _formation(self, o) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Delta s, slot distance, slot xyz) per vehicle; zeros / NaN for the leader."""
-        E, V = self.num_envs, self.n_agents
-        return np.zeros((E, V)), np.zeros((E, V)), self.last_slot_xyz
+    def _formation(self, o, rows=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Delta s, slot distance, slot xyz) per vehicle; zeros / NaN for the leader. ``rows``:
+        only those envs (``o`` then describes them)."""
+        slot = self.last_slot_xyz if rows is None else self.last_slot_xyz[rows]
+        E, V = slot.shape[0], self.n_agents
+        return np.zeros((E, V)), np.zeros((E, V)), slot
 
     def _safety(self, o) -> dict[str, np.ndarray]:
         """Grounding, separation and collision of every vehicle, each ``(num_envs, n_agents)``."""
@@ -300,6 +354,82 @@ class BaseTask:
         return out
 
     def _rewards(self, zeros, s_prev, a):
+        if self.compiled_rewards:
+            return self._rewards_compiled(s_prev, a)
+        return self._rewards_numpy(zeros, s_prev, a)
+
+    def _rewards_compiled(self, s_prev, a, rows=None, ob=None):
+        """:meth:`_rewards_numpy` by one compiled kernel (the same values), for every env or
+        for the envs ``rows`` only (``ob``: their observables buffer, ``Simulator.observe_rows``;
+        the task's last_* arrays are then updated in those rows)."""
+        sim = self.sim
+        V = self.n_agents
+        if rows is None:
+            o = sim.observables()
+            ob = sim._obs_buffer
+            y, pipe, lead = sim.state, sim.pipeline_index, self.leader
+            bits = sim.channel.bits_sent.copy() if sim.channel is not None else None
+        else:
+            o = observables_of(ob)
+            y, pipe = sim.state[rows], sim.pipeline_index[rows]
+            lead = None if self.leader is None else self.leader[rows]
+            bits = sim.channel.bits_sent[rows] if sim.channel is not None else None
+        E = y.shape[0]
+        if bits is None:
+            bits = np.zeros((E, V))
+        self.coverage.record(y[..., : st.Z + 1], y[..., st.PSI], o.sigma, pipe, o.s_e, lead, rows)
+        delta_s, slot_dist, slot_xyz = self._formation(o, rows)
+        T = self._codes.shape[0]
+        stacked = np.empty((E, V, T))
+        fout = np.empty((3, E, V))
+        bout = np.empty((4, E, V), dtype=bool)
+        has_prev = s_prev is not None
+        pb = sim.pipeline_bank
+        kernel = tk.terms_parallel if E * V >= ck.PARALLEL_THRESHOLD else tk.terms_serial
+        kernel(
+            ob, y, np.cos(o.psi_e), self._ptab, pb.kmax, pb.ds, pb.n_samples, pb.lengths, pipe,
+            self._d, float(self._slope), self.collision_distance_m, self.near_miss_distance_m,
+            self._span, self.lost_distance_m, float(self.leader_speed), self._progress_scale,
+            s_prev if has_prev else bits, has_prev, a, self._cmd_dim, bits, self._bits_scale,
+            delta_s, slot_dist, self._codes, stacked, fout, bout,
+        )  # fmt: skip
+        rewards = stacked @ self.weights
+        terms = {n: stacked[..., k] for k, n in enumerate(self.term_names)}
+        lost = bout[2]
+        safety = {"altitude_m": fout[0], "grounded": bout[0]}
+        if V > 1:
+            safety["min_separation_m"] = fout[1]
+        safety["collision"] = bout[1]
+        infos = {
+            "cross_track_error": o.y_e,
+            "along_track_error": o.s_e,
+            "heading_error": o.psi_e,
+            "depth_error": o.depth_error,
+            "speed": o.v_t,
+            "distance_to_target": fout[2],
+            "bits_sent": bits,
+            "formation_error": delta_s,
+            "slot_distance": slot_dist,
+            "lost": lost,
+            **safety,
+            **self._extra_infos(rows),
+            "reward": rewards,
+            "reward_terms": terms,
+        }
+        if rows is None:
+            self.last_delta_s, self.last_slot_xyz = delta_s, slot_xyz
+            self.last_terms = stacked
+        else:  # fresh arrays: those handed out earlier (infos) are never written
+            self.last_delta_s = self.last_delta_s.copy()
+            self.last_delta_s[rows] = delta_s
+            self.last_slot_xyz = self.last_slot_xyz.copy()
+            self.last_slot_xyz[rows] = slot_xyz
+            self.last_terms = self.last_terms.copy()
+            self.last_terms[rows] = stacked
+        return rewards, infos
+
+    def _rewards_numpy(self, zeros, s_prev, a):
+        """The reference: safety, formation, rewards and infos of every env (NumPy)."""
         sim, o = self.sim, self.sim.observables()
         y = sim.state
         E, V = self.num_envs, self.n_agents

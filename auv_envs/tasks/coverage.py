@@ -293,6 +293,35 @@ class CoverageTracker:
             self._update_numpy(q, psi, sigma, along, pidx, hits)
         return hits
 
+    def record(self, q, psi, sigma, pidx, along, leader_index=None, rows=None) -> np.ndarray:
+        """:meth:`update` without its argument checks (for the tasks, which pass valid arrays
+        of their simulator, ``along`` given), compiled backend only; ``rows``: the envs these
+        ``(n, ...)`` arrays describe (None: all), so that only those envs are touched."""
+        n = sigma.shape[0]
+        lead = sigma[np.arange(n), 0 if leader_index is None else leader_index]
+        hits = np.zeros(sigma.shape, dtype=np.int64)
+        if rows is None:
+            self._pidx = pidx
+            self._sigma_lo = np.minimum(self._sigma_lo, lead)
+            self._sigma_hi = np.maximum(self._sigma_hi, lead)
+            seen = self._seen
+        else:
+            p = self._pidx.copy()
+            p[rows] = pidx
+            self._pidx = p
+            self._sigma_lo[rows] = np.minimum(self._sigma_lo[rows], lead)
+            self._sigma_hi[rows] = np.maximum(self._sigma_hi[rows], lead)
+            seen = self._seen[rows]
+        _update_kernel(
+            seen, q, psi, sigma, along, pidx, self._bin_xyz, self._stride, self._pad,
+            self._window, self.n_bins, self.bins_per_pipeline, self.bin_width_m,
+            self._reach_m, self._side * self._axis_h, self._axis_z, self._cos2_half,
+            self._range2, hits,
+        )  # fmt: skip
+        if rows is not None:
+            self._seen[rows] = seen
+        return hits
+
     def _along_track(self, q, sigma, pidx, along_track_m) -> np.ndarray:
         if along_track_m is not None:
             along = np.asarray(along_track_m, dtype=float)

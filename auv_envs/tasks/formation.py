@@ -139,25 +139,28 @@ class FormationTask(BaseTask):
         s = self.sim.state[e, self.leader, st.S]
         return s >= self.sim.bank.lengths[self.sim.path_index[e, self.leader]]
 
-    def _formation(self, o):
+    def _formation(self, o, rows=None):
         sim = self.sim
-        E, V = self.num_envs, self.n_agents
+        if rows is None:
+            y, pipe, lead, failed = sim.state, sim.pipeline_index, self.leader, self.failed
+            slot = self._slot
+        else:  # only the envs ``rows`` (``o`` describes them)
+            y, pipe, lead = sim.state[rows], sim.pipeline_index[rows], self.leader[rows]
+            failed, slot = self.failed[rows], self._slot[rows]
+        E, V = y.shape[0], self.n_agents
         delta = np.zeros((E, V))
         dist = np.zeros((E, V))
-        slot = self._slot
         e = np.arange(E)
-        lead = self.leader
         sigma_lead = np.ascontiguousarray(o.sigma[e, lead])
         if V > 1 and tk.HAVE_NUMBA:
             slot = np.full((E, V, 3), np.nan)
             p = self._pipes
             tk.formation(
-                sigma_lead, sim.pipeline_index, sim.state, self._l0, self._d, self._alt,
-                self._pipe_psi0, p.table, p.lengths, p.ds, p.n_samples, p.kmax, delta, dist, slot,
-                lead, self.failed,
+                sigma_lead, pipe, y, self._l0, self._d, self._alt, self._pipe_psi0, p.table,
+                p.lengths, p.ds, p.n_samples, p.kmax, delta, dist, slot, lead, failed,
             )  # fmt: skip
         elif V > 1:
-            pidx = sim.pipeline_index[:, None]
+            pidx = pipe[:, None]
             sigma = sigma_lead[:, None] - (self._l0[None, :] - self._l0[lead][:, None])
             pt = self._pipes.at(pidx, sigma)  # (E, V, 5): x, y, z, psi, c
             psi = pt[..., 3]
@@ -167,16 +170,18 @@ class FormationTask(BaseTask):
             slot[..., 0] = pt[..., 0] - self._d * np.sin(psi)
             slot[..., 1] = pt[..., 1] + self._d * np.cos(psi)
             slot[..., 2] = pt[..., 2] - self._alt
-            diff = sim.state[..., : st.Z + 1] - slot
+            diff = y[..., : st.Z + 1] - slot
             d0, d1, d2 = diff[..., 0], diff[..., 1], diff[..., 2]
-            off = self.failed.copy()
+            off = failed.copy()
             off[e, lead] = True
-            delta = np.where(off, 0.0, g - sim.state[..., st.S])
+            delta = np.where(off, 0.0, g - y[..., st.S])
             dist = np.where(off, 0.0, np.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
             slot[off] = np.nan
         return delta, dist, slot
 
-    def _extra_infos(self) -> dict[str, np.ndarray]:
-        is_leader = np.zeros((self.num_envs, self.n_agents), dtype=bool)
-        is_leader[np.arange(self.num_envs), self.leader] = True
-        return {"is_leader": is_leader, "failed": self.failed.copy()}
+    def _extra_infos(self, rows=None) -> dict[str, np.ndarray]:
+        lead = self.leader if rows is None else self.leader[rows]
+        failed = self.failed if rows is None else self.failed[rows]
+        is_leader = np.zeros((lead.shape[0], self.n_agents), dtype=bool)
+        is_leader[np.arange(lead.shape[0]), lead] = True
+        return {"is_leader": is_leader, "failed": failed.copy()}

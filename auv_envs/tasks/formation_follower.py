@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from auv_envs.tasks.actions import check_actions
+from auv_envs.tasks.base import take_rows
 from auv_envs.tasks.formation import FormationTask
 from auv_envs.tasks.options import FormationFollowerOptions
 
@@ -71,6 +72,19 @@ class FormationFollowerTask:
     def reset(self, seeds=None, mask=None):
         obs, infos = self.inner.reset(seeds, mask)
         self._obs = obs
+        return obs[:, self._sel], self._sub(infos)
+
+    def reset_rows(self, seeds, mask):
+        """:meth:`reset` of the envs of ``mask``, returning their rows only (see
+        ``BaseTask.reset_rows``)."""
+        if self._obs is None:
+            rows = np.flatnonzero(mask)
+            obs, infos = self.reset(seeds, mask)
+            return obs[rows], take_rows(infos, rows)
+        obs, infos = self.inner.reset_rows(seeds, mask)
+        full = self._obs.copy()  # the arrays returned by earlier steps stay as they were
+        full[np.asarray(mask, dtype=bool)] = obs
+        self._obs = full
         return obs[:, self._sel], self._sub(infos)
 
     def step(self, actions: np.ndarray):

@@ -130,3 +130,114 @@ if HAVE_NUMBA:
                 slot[e, v, 0], slot[e, v, 1], slot[e, v, 2] = sx, sy, sz
                 dx, dy, dz = state[e, v, 0] - sx, state[e, v, 1] - sy, state[e, v, 2] - sz
                 dist[e, v] = math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+#: the reward terms the compiled kernel computes, by code (``terms`` columns follow
+#: ``term_names`` through ``codes``); the order of :meth:`auv_envs.tasks.base.BaseTask._rewards`
+TERM_CODES = (
+    "cross_track", "along_track", "heading", "depth", "speed", "control_effort", "progress",
+    "failure", "formation", "slot", "bits", "separation",
+)  # fmt: skip
+
+if HAVE_NUMBA:
+
+    @_jit
+    def _pipe_z(tab, kmax, ds, nsamp, lengths, p, s):
+        """Depth of pipeline ``p`` at ``s`` (PathBank.lookup's z arithmetic; core table rows)."""
+        sc = min(max(s, 0.0), lengths[p])
+        u = sc / ds[p]
+        k = min(int(u), nsamp[p] - 2)
+        t = u - k
+        i0 = p * kmax + k
+        return tab[2, i0] + t * (tab[2, i0 + 1] - tab[2, i0])
+
+    @_jit
+    def _terms_row(e, ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat,
+                   slope, coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev, has_prev,
+                   act, ncmd, bits, bits_scale, delta, slot_dist, codes, terms, fout,
+                   bout):  # fmt: skip
+        """Safety, failure and reward terms of env row ``e`` (BaseTask._rewards' arithmetic)."""
+        V = state.shape[1]
+        p = pipe_idx[e]
+        for v in range(V):
+            o = ob[e, v]
+            y = state[e, v]
+            z = _pipe_z(ptab, pkmax, pds, pnsamp, plengths, p, o[10])
+            seabed = z + (lat[v] + o[4]) * slope if slope != 0.0 else z
+            grounded = y[2] >= seabed
+            sep = math.inf
+            coll = False
+            if V > 1:
+                for r in range(V):
+                    if r != v:
+                        dx = y[0] - state[e, r, 0]
+                        dy = y[1] - state[e, r, 1]
+                        dz = y[2] - state[e, r, 2]
+                        # the order of NumPy's einsum over (x, y, z) in the reference
+                        dd = math.sqrt((dx * dx + dz * dz) + dy * dy)
+                        if dd < sep:
+                            sep = dd
+                coll = sep < coll_d
+            dist = math.hypot(o[3], o[4])
+            lost = dist > lost_d
+            failed = lost or grounded or coll
+            acc = 0.0
+            for k in range(ncmd):
+                m = act[e, v, k]
+                acc += m * m
+            for j in range(codes.shape[0]):
+                c = codes[j]
+                if c == 0:
+                    val = -abs(o[4])
+                elif c == 1:
+                    val = -abs(o[3])
+                elif c == 2:
+                    val = cos_e[e, v] - 1.0
+                elif c == 3:
+                    val = -abs(o[6])
+                elif c == 4:
+                    val = -abs(o[0] - v_lead / (1.0 + lat[v] * o[8]))
+                elif c == 5:
+                    val = -(acc / ncmd)
+                elif c == 6:
+                    val = min((y[8] - s_prev[e, v]) * prog_scale, 1.0) if has_prev else 0.0
+                elif c == 7:
+                    val = -1.0 if failed else -0.0
+                elif c == 8:
+                    val = -abs(delta[e, v])
+                elif c == 9:
+                    val = -slot_dist[e, v]
+                elif c == 10:
+                    val = -bits[e, v] / bits_scale
+                else:
+                    val = -min(max((near_d - sep) / span, 0.0), 1.0)
+                terms[e, v, j] = val
+            fout[0, e, v] = seabed - y[2]
+            fout[1, e, v] = sep
+            fout[2, e, v] = dist
+            bout[0, e, v] = grounded
+            bout[1, e, v] = coll
+            bout[2, e, v] = lost
+            bout[3, e, v] = failed
+
+    def _make_terms(parallel: bool):
+        loop = numba.prange if parallel else range
+
+        @numba.njit(cache=True, parallel=parallel, nogil=True)
+        def terms_kernel(ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat,
+                         slope, coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev,
+                         has_prev, act, ncmd, bits, bits_scale, delta, slot_dist, codes, terms,
+                         fout, bout):  # fmt: skip
+            """Per (env, vehicle): the reward terms (columns by ``codes``, TERM_CODES) into
+            ``terms (E, V, T)``; altitude, min separation, distance to target into ``fout
+            (3, E, V)``; grounded, collision, lost, failed into ``bout (4, E, V)``."""
+            for e in loop(state.shape[0]):
+                _terms_row(e, ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx,
+                           lat, slope, coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev,
+                           has_prev, act, ncmd, bits, bits_scale, delta, slot_dist, codes,
+                           terms, fout, bout)  # fmt: skip
+
+        return terms_kernel
+
+    terms_serial = _make_terms(False)
+    terms_parallel = _make_terms(True)

@@ -233,10 +233,13 @@ class ObservationLayout:
         k = int(np.flatnonzero(self.others[receiver] == sender)[0])
         return self.shared_start + 3 * k
 
-    def build(self, sim: Simulator) -> np.ndarray:
-        """The observation array ``(num_envs, n_agents, dim)`` of the simulator's current state."""
+    def build(self, sim: Simulator, rows=None, ob=None) -> np.ndarray:
+        """The observation array ``(num_envs, n_agents, dim)`` of the simulator's current state
+        (with ``rows``: of those envs only, ``ob`` their ``Simulator.observe_rows`` buffer)."""
         if self._use_kernel:
-            return self._build_compiled(sim)
+            return self._build_compiled(sim, rows, ob)
+        if rows is not None:
+            return self.build(sim)[rows]
         o = sim.observables()
         y = sim.state
         s = y[..., st.S]
@@ -266,25 +269,31 @@ class ObservationLayout:
             return own
         return np.concatenate([own, self._shared(sim)], axis=-1)
 
-    def _build_compiled(self, sim: Simulator) -> np.ndarray:
-        sim.observables()  # fills sim._obs_buffer
-        E, V = sim.num_envs, sim.n_vehicles
+    def _build_compiled(self, sim: Simulator, rows=None, ob=None) -> np.ndarray:
+        V = sim.n_vehicles
+        if rows is None:
+            sim.observables()  # fills sim._obs_buffer
+            ob, y, pidx, t = sim._obs_buffer, sim.state, sim.path_index, sim.time_s
+        else:
+            y, pidx, t = sim.state[rows], sim.path_index[rows], sim.time_s[rows]
+        E = y.shape[0]
         out = np.empty((E, V, self.dim))
         p = self._paths
         tk.own_observation(
-            sim.state, sim._obs_buffer, p.table, p.lengths, p.ds, p.n_samples, p.kmax,
-            sim.path_index, self.preview_m, self.leader_speed, self._inv_own, self._low_own,
-            self._high_own, out,
+            y, ob, p.table, p.lengths, p.ds, p.n_samples, p.kmax, pidx, self.preview_m,
+            self.leader_speed, self._inv_own, self._low_own, self._high_own, out,
         )  # fmt: skip
         if self.shared:
             if V == 1:
                 out[..., self.own_dim :] = self._lane
             else:
                 ch = sim.channel
+                ref, val = _age_reference_s(ch), ch.last_value
+                if rows is not None:
+                    ref, val = ref[rows], val[rows]
                 tk.shared_observation(
-                    _age_reference_s(ch), ch.last_value, sim.time_s, self._others_c,
-                    float(self.message_scale), AGE_SCALE, AGE_BOUND, self._lane_c,
-                    self.own_dim, out,
+                    ref, val, t, self._others_c, float(self.message_scale), AGE_SCALE,
+                    AGE_BOUND, self._lane_c, self.own_dim, out,
                 )  # fmt: skip
         return out
 

@@ -285,9 +285,9 @@ class FormationVectorEnv:
         if done.any():
             index = np.flatnonzero(done)
             seeds = self._next_seeds(index)
-            reset_obs, _ = self.task.reset(seeds=seeds, mask=done)
+            reset_obs, _ = self.task.reset_rows(seeds, done)  # work on those rows only
             obs = obs.copy()
-            obs[index] = reset_obs[index]
+            obs[index] = reset_obs
             self.episode_seed[index] = seeds
         infos["final_obs"] = final_obs
         infos["_final_obs"] = done

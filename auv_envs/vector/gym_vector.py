@@ -189,7 +189,7 @@ class BatchedTaskCore:
         fkeys, bkeys = task_info_keys(infos, self.term_names)
         terms = infos["reward_terms"]
         cols = [infos[k][:, 0] for k in fkeys] + [terms[n][:, 0] for n in self.term_names]
-        cols += coverage_columns(infos, self.num_envs)
+        cols += coverage_columns(infos, infos["lost"].shape[0])
         block = np.array(cols, dtype=np.float64)
         out: FlatInfo = dict(zip(self._names(fkeys), block, strict=True))
         for k in bkeys:
@@ -212,6 +212,19 @@ class BatchedTaskCore:
         obs, infos = self.task.reset(seeds=task_seeds, mask=mask)
         return np.array(obs[:, 0], dtype=np.float64), self.flat_infos(infos)
 
+    def reset_rows(
+        self, seeds: Sequence[int | None] | None, mask: np.ndarray
+    ) -> tuple[np.ndarray, FlatInfo]:
+        """:meth:`reset` of the sub-envs of ``mask`` returning their rows only: obs ``(n,
+        obs_dim)`` and flat infos of ``(n,)`` arrays (the masked rows of :meth:`reset`'s
+        result), at a cost proportional to ``n`` (``task.reset_rows``)."""
+        idx = np.flatnonzero(mask)
+        if seeds is not None and len(seeds) != len(idx):
+            raise ValueError(f"expected {len(idx)} seeds (one per reset env), got {len(seeds)}")
+        task_seeds = self.episode_seeds(idx, seeds)
+        obs, infos = self.task.reset_rows(task_seeds, mask)
+        return np.array(obs[:, 0], dtype=np.float64), self.flat_infos(infos)
+
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, FlatInfo]:
         """One task step of every sub-env: obs ``(N, D)``, rewards ``(N,)`` float64,
         terminated, truncated ``(N,)`` bool, flat infos. No reset."""
@@ -230,6 +243,14 @@ def merge_rows(dst: FlatInfo, src: FlatInfo, mask: np.ndarray) -> FlatInfo:
     """``dst`` with its rows of ``mask`` replaced by ``src``'s (in place)."""
     for k, v in src.items():
         dst[k][mask] = v[mask]
+    return dst
+
+
+def put_rows(dst: FlatInfo, src: FlatInfo, mask: np.ndarray) -> FlatInfo:
+    """``dst`` with its rows of ``mask`` replaced by ``src``'s ``(mask.sum(),)`` rows (in
+    place)."""
+    for k, v in src.items():
+        dst[k][mask] = v
     return dst
 
 
@@ -384,9 +405,9 @@ class TaskVectorEnv(gym.vector.VectorEnv):
                     "_final_info": done.copy(),
                 }
         if reset_mask is not None:
-            r_obs, r_flat = self.core.reset(None, reset_mask)
-            obs[reset_mask] = r_obs[reset_mask]
-            merge_rows(flat, r_flat, reset_mask)  # coverage 0: a new episode
+            r_obs, r_flat = self.core.reset_rows(None, reset_mask)
+            obs[reset_mask] = r_obs
+            put_rows(flat, r_flat, reset_mask)  # coverage 0: a new episode
             if reset_mask[0]:
                 self._renderer._render_reset()
         self._autoreset = term | trunc

@@ -153,9 +153,9 @@ class TaskVecEnv(VecEnv):
         done = term | trunc
         if done.any():
             idx = np.flatnonzero(done)
-            r_obs, r_flat = self.core.reset(None, done)
+            r_obs, r_flat = self.core.reset_rows(None, done)
             now = round(time.time() - self._t0, 6)
-            reset_rows = self._info_dicts(r_flat, idx)
+            reset_rows = self._info_dicts(r_flat, np.arange(len(idx)))
             lost = flat["lost"]
             for j, i in enumerate(idx.tolist()):
                 info = infos[i]
@@ -168,7 +168,7 @@ class TaskVecEnv(VecEnv):
                     "t": now,
                 }
                 self.reset_infos[i] = reset_rows[j]
-            obs[done] = r_obs[done]
+            obs[done] = r_obs
             self._ep_return[done] = 0.0
             self._ep_length[done] = 0
             if done[0]:
