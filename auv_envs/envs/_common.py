@@ -88,16 +88,24 @@ def infos_per_agent(
     NumPy scalars (not Python floats) because TorchRL's info reader needs a ``dtype``; float64
     is a subclass of ``float``.
     """
-    fkeys, bkeys = task_info_keys(infos, term_names)
+    plan_key = (tuple(infos), term_names)
+    plan = _PLANS.get(plan_key)
+    if plan is None:  # the same keys at every step: the layout is worked out once
+        fkeys, bkeys = task_info_keys(infos, term_names)
+        fnames = fkeys + [REWARD_TERM_PREFIX + n for n in term_names] + list(COVERAGE_INFO_KEYS)
+        plan = _PLANS[plan_key] = (fkeys, bkeys, fnames)
+    fkeys, bkeys, fnames = plan
     e = env_index
     E, V, n_terms = terms.shape
     nf = len(fkeys)
     fblock = np.empty((nf + n_terms + len(COVERAGE_INFO_KEYS), V))  # filled by rows: fast
     fblock[:nf] = [infos[k][e] for k in fkeys]
     fblock[nf : nf + n_terms] = terms[e].T
-    fblock[nf + n_terms :] = np.array([c[e] for c in coverage_columns(infos, E)])[:, None]
+    if "coverage" in infos:
+        fblock[nf + n_terms :] = np.array([c[e] for c in coverage_columns(infos, E)])[:, None]
+    else:  # coverage_columns' zeros
+        fblock[nf + n_terms :] = 0.0
     fblock = fblock.T  # (V, keys)
-    fnames = fkeys + [REWARD_TERM_PREFIX + n for n in term_names] + list(COVERAGE_INFO_KEYS)
     bblock = np.array([infos[k][e] for k in bkeys], dtype=bool).reshape(len(bkeys), V).T
     out = {}
     for name, i in zip(names, indices, strict=True):
@@ -105,6 +113,10 @@ def infos_per_agent(
         row.update(zip(bkeys, bblock[i], strict=True))
         out[name] = row
     return out
+
+
+#: infos_per_agent's (float keys, bool keys, float names) per (task info keys, term names)
+_PLANS: dict[tuple, tuple[list[str], list[str], list[str]]] = {}
 
 
 class RenderMixin:
