@@ -147,3 +147,24 @@ def test_reset_rows_equals_masked_reset_rows(kind, kw) -> None:
         one, two = task.step(a), twin.step(a)
         for x, y in zip(one, two, strict=True):
             _equal(x, y) if isinstance(x, dict) else np.testing.assert_array_equal(x, y)
+
+
+def test_parallel_task_kernels_equal_serial(monkeypatch) -> None:
+    """Above the batch threshold the task's kernels run over the Numba threads (prange): the
+    same observations, rewards, infos and coverage bit for bit."""
+    import auv_envs.core.kernels as ck
+    import auv_envs.tasks.coverage as cov
+
+    def run(threshold: int):
+        for module in (ck, tk, cov):
+            monkeypatch.setattr(module, "PARALLEL_THRESHOLD", threshold)
+        task, rng = _stepped(FormationTask, FormationOptions, 6, 40)
+        a = rng.uniform(-1.0, 1.0, (6, task.n_agents, task.act_dim))
+        out = task.step(a)
+        rows = task.reset_rows(np.arange(3), np.array([1, 0, 1, 0, 0, 1], dtype=bool))
+        return out, rows, task.coverage._seen.copy()
+
+    (fast, fast_rows, fast_seen), (ref, ref_rows, ref_seen) = run(1), run(10**9)
+    for x, y in zip((*fast, *fast_rows), (*ref, *ref_rows), strict=True):
+        _equal(x, y) if isinstance(x, dict) else np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(fast_seen, ref_seen)

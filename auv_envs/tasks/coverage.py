@@ -61,6 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from auv_envs.core.geometry import PathBank, PathTable
+from auv_envs.core.kernels import PARALLEL_THRESHOLD
 from auv_envs.core.validation import check_int, check_range, coerce_fields
 
 try:  # Numba is optional
@@ -312,7 +313,8 @@ class CoverageTracker:
             self._sigma_lo[rows] = np.minimum(self._sigma_lo[rows], lead)
             self._sigma_hi[rows] = np.maximum(self._sigma_hi[rows], lead)
             seen = self._seen[rows]
-        _update_kernel(
+        kernel = _update_parallel if hits.size >= PARALLEL_THRESHOLD else _update_kernel
+        kernel(
             seen, q, psi, sigma, along, pidx, self._bin_xyz, self._stride, self._pad,
             self._window, self.n_bins, self.bins_per_pipeline, self.bin_width_m,
             self._reach_m, self._side * self._axis_h, self._axis_z, self._cos2_half,
@@ -454,34 +456,55 @@ def _longest_run(flags: np.ndarray) -> np.ndarray:
     return (c - base).max(axis=1, initial=0)
 
 
+def _update_env(e, seen, q, psi, sigma, along, pidx, table, stride, pad, window, n_bins,
+                bins_env, width, reach, axis_h, axis_z, cos2, range2, hits):  # fmt: skip
+    """The bins imaged by the cameras of env ``e`` (one env of :func:`_update_loop`)."""
+    V = sigma.shape[1]
+    p = pidx[e]
+    for v in range(V):
+        start = math.floor((sigma[e, v] + along[e, v] - reach) / width)
+        k0 = int(min(max(start, -pad), n_bins))
+        ax = -math.sin(psi[e, v]) * axis_h[v]
+        ay = math.cos(psi[e, v]) * axis_h[v]
+        az = axis_z[v]
+        n = 0
+        for j in range(window):
+            k = k0 + j
+            if k < 0 or k >= bins_env[p]:
+                continue
+            i = p * stride + pad + k
+            rx = table[0, i] - q[e, v, 0]
+            ry = table[1, i] - q[e, v, 1]
+            rz = table[2, i] - q[e, v, 2]
+            dot = rx * ax + ry * ay + rz * az
+            dist2 = rx * rx + ry * ry + rz * rz
+            if dist2 <= range2 and dot > 0.0 and dot * dot >= cos2 * dist2:
+                seen[e, v, pad + k] = True
+                n += 1
+        hits[e, v] = n
+
+
 def _update_loop(seen, q, psi, sigma, along, pidx, table, stride, pad, window, n_bins,
                  bins_env, width, reach, axis_h, axis_z, cos2, range2, hits):  # fmt: skip
     """:meth:`CoverageTracker._update_numpy` as one loop over (env, vehicle, bin): the same
     arithmetic in the same order, no temporaries (compiled by Numba when installed)."""
-    E, V = sigma.shape
-    for e in range(E):
-        p = pidx[e]
-        for v in range(V):
-            start = math.floor((sigma[e, v] + along[e, v] - reach) / width)
-            k0 = int(min(max(start, -pad), n_bins))
-            ax = -math.sin(psi[e, v]) * axis_h[v]
-            ay = math.cos(psi[e, v]) * axis_h[v]
-            az = axis_z[v]
-            n = 0
-            for j in range(window):
-                k = k0 + j
-                if k < 0 or k >= bins_env[p]:
-                    continue
-                i = p * stride + pad + k
-                rx = table[0, i] - q[e, v, 0]
-                ry = table[1, i] - q[e, v, 1]
-                rz = table[2, i] - q[e, v, 2]
-                dot = rx * ax + ry * ay + rz * az
-                dist2 = rx * rx + ry * ry + rz * rz
-                if dist2 <= range2 and dot > 0.0 and dot * dot >= cos2 * dist2:
-                    seen[e, v, pad + k] = True
-                    n += 1
-            hits[e, v] = n
+    for e in range(sigma.shape[0]):
+        _update_env(e, seen, q, psi, sigma, along, pidx, table, stride, pad, window, n_bins,
+                    bins_env, width, reach, axis_h, axis_z, cos2, range2, hits)  # fmt: skip
 
 
-_update_kernel = numba.njit(cache=True, nogil=True)(_update_loop) if HAVE_NUMBA else _update_loop
+if HAVE_NUMBA:
+    _update_env = numba.njit(cache=True, nogil=True)(_update_env)
+
+    @numba.njit(cache=True, nogil=True, parallel=True)
+    def _update_parallel(seen, q, psi, sigma, along, pidx, table, stride, pad, window, n_bins,
+                         bins_env, width, reach, axis_h, axis_z, cos2, range2, hits):  # fmt: skip
+        """:func:`_update_loop` with its envs spread over the Numba threads."""
+        for e in numba.prange(sigma.shape[0]):
+            _update_env(e, seen, q, psi, sigma, along, pidx, table, stride, pad, window,
+                        n_bins, bins_env, width, reach, axis_h, axis_z, cos2, range2,
+                        hits)  # fmt: skip
+
+    _update_kernel = numba.njit(cache=True, nogil=True)(_update_loop)
+else:  # pragma: no cover - exercised on machines without numba
+    _update_kernel = _update_parallel = _update_loop

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from auv_envs.core.kernels import PARALLEL_THRESHOLD  # noqa: F401  (the same batch threshold)
+
 try:
     import numba
 except ImportError:  # pragma: no cover - numba is optional
@@ -52,35 +54,50 @@ if HAVE_NUMBA:
                 out[i, j] = r[j]
 
     @_jit
-    def own_observation(state, ob, table, lengths, ds, nsamp, kmax, pidx, preview, leader_speed,
-                        inv, low, high, out):  # fmt: skip
-        """Own part of the observation; ``ob`` is the simulator's observables buffer
-        (kernels.OBS_FIELDS order), ``out`` (E, V, D) receives columns 0 .. own_dim-1."""
-        E, V = state.shape[0], state.shape[1]
+    def _own_row(e, state, ob, table, lengths, ds, nsamp, kmax, pidx, preview, leader_speed, inv,
+                 low, high, out):  # fmt: skip
+        """Own part of the observation of env row ``e`` (see :func:`own_observation`)."""
+        V = state.shape[1]
         P = preview.shape[0]
-        for e in range(E):
-            for v in range(V):
-                y = state[e, v]
-                o = ob[e, v]
-                p = pidx[e, v]
-                s = y[8]
-                col = out[e, v]
-                psi_e = o[5]
-                col[0], col[1] = o[3], o[4]
-                col[2], col[3], col[4] = math.sin(psi_e), math.cos(psi_e), psi_e
-                col[5], col[6], col[7], col[8] = o[6], y[4], y[5], y[6]
-                col[9], col[10] = o[0] - leader_speed, o[8]
-                for j in range(P):
-                    col[11 + j] = _linear(table, lengths, ds, nsamp, kmax, p, s + preview[j])[4]
-                n = 11 + P
-                col[n] = o[7]
-                col[n + 1] = s / lengths[p]
-                col[n + 2] = s
-                col[n + 3] = math.sin(y[3])
-                col[n + 4] = math.cos(y[3])
-                col[n + 5] = y[2]
-                for j in range(n + 6):
-                    col[j] = min(max(col[j] * inv[j], low[j]), high[j])
+        for v in range(V):
+            y = state[e, v]
+            o = ob[e, v]
+            p = pidx[e, v]
+            s = y[8]
+            col = out[e, v]
+            psi_e = o[5]
+            col[0], col[1] = o[3], o[4]
+            col[2], col[3], col[4] = math.sin(psi_e), math.cos(psi_e), psi_e
+            col[5], col[6], col[7], col[8] = o[6], y[4], y[5], y[6]
+            col[9], col[10] = o[0] - leader_speed, o[8]
+            for j in range(P):
+                col[11 + j] = _linear(table, lengths, ds, nsamp, kmax, p, s + preview[j])[4]
+            n = 11 + P
+            col[n] = o[7]
+            col[n + 1] = s / lengths[p]
+            col[n + 2] = s
+            col[n + 3] = math.sin(y[3])
+            col[n + 4] = math.cos(y[3])
+            col[n + 5] = y[2]
+            for j in range(n + 6):
+                col[j] = min(max(col[j] * inv[j], low[j]), high[j])
+
+    def _make_own(parallel: bool):
+        loop = numba.prange if parallel else range
+
+        @numba.njit(cache=True, parallel=parallel, nogil=True)
+        def own_kernel(state, ob, table, lengths, ds, nsamp, kmax, pidx, preview, leader_speed,
+                       inv, low, high, out):  # fmt: skip
+            """Own part of the observation; ``ob`` is the simulator's observables buffer
+            (kernels.OBS_FIELDS order), ``out`` (E, V, D) receives columns 0 .. own_dim-1."""
+            for e in loop(state.shape[0]):
+                _own_row(e, state, ob, table, lengths, ds, nsamp, kmax, pidx, preview,
+                         leader_speed, inv, low, high, out)  # fmt: skip
+
+        return own_kernel
+
+    own_observation = _make_own(False)
+    own_observation_parallel = _make_own(True)
 
     @_jit
     def shared_observation(last_rx, last_value, time_s, others, message_scale, age_scale,

@@ -279,7 +279,8 @@ class ObservationLayout:
         E = y.shape[0]
         out = np.empty((E, V, self.dim))
         p = self._paths
-        tk.own_observation(
+        own = tk.own_observation_parallel if E * V >= tk.PARALLEL_THRESHOLD else tk.own_observation
+        own(
             y, ob, p.table, p.lengths, p.ds, p.n_samples, p.kmax, pidx, self.preview_m,
             self.leader_speed, self._inv_own, self._low_own, self._high_own, out,
         )  # fmt: skip
