@@ -26,7 +26,16 @@ and the cost of observations, rewards and infos included):
 * ``memory``: peak resident memory (``ru_maxrss``) of a fresh subprocess that builds the
   formation vector env with ``--memory-envs`` scenarios (default: the largest size), resets it
   and steps it 100 times (when that env cannot be imported, the bare ``FormationTask`` stands in,
-  labelled as such).
+  labelled as such);
+* ``cores``: the two vector envs at ``--total-vehicles`` vehicles timed with
+  ``numba.set_num_threads(1)`` and with all the Numba threads (the ``prange`` kernels run above
+  ``auv_envs.core.kernels.PARALLEL_THRESHOLD`` vehicles per batch);
+* ``per_agent``: FormationVectorEnv with 3, 9, 17 and 33 AUVs per formation (``n_followers``
+  2 ... 32, on the straight pipeline so that every fleet's lanes fit) at ``--total-vehicles``
+  vehicles in all: the cost per agent-step should not grow with the fleet;
+* ``sb3``: SB3 PPO ``learn`` end to end (rollouts and updates) on the native SB3 vector env of
+  PipelineFollowing-v0 (``--sb3-envs`` sub-envs, ``--sb3-steps`` env steps, default 10000 x
+  ``--seconds``), timed after one untimed iteration: env steps per second of training.
 
 Method: each row is built, reset and warmed up (JIT compilation, first steps) untimed, then timed
 ``--repeats`` times (default 3) for ``--seconds`` each with ``time.perf_counter`` around every
@@ -44,10 +53,12 @@ threads, the Numba ``prange`` kernels) are the ones a busy core slows down most.
 Columns: ``calls/s`` = ``step`` calls per second; ``env-steps/s`` = calls/s x N (scenarios);
 ``veh-steps/s`` = calls/s x vehicles (agents) in all.
 
-Then three target checks: (a) ``parallel_env().step`` >= 10x MPE simple_spread (N=3, continuous)
-steps/s; (b) the vector envs with ``--total-vehicles`` vehicles in all >= 3x VMAS simple_spread with
-as many agents (agent-steps/s), and their ratio to the fused reference (aim: within 2x); (c)
-memory < 1 GiB.
+Then the target checks (the issue's): (a) ``parallel_env().step`` >= 6x MPE simple_spread (N=3,
+continuous) steps/s; (b) the vector envs with ``--total-vehicles`` vehicles in all >= 3x VMAS
+simple_spread with as many agents (agent-steps/s), and within 1.5x of the fused reference; (c)
+memory < 1 GiB; (d) the cost per agent-step of FormationVectorEnv at 33 AUVs per formation
+within 1.5x of that at 3 (``per_agent`` rows); and (e), for information, the speed-up of all
+Numba threads over one (``cores`` rows).
 
 Run: ``python -m baselines.throughput [--seconds 2] [--sizes 1,64,1024,8192] [--only a,b]
 [--out results/throughput] [--no-peers]``.
@@ -81,6 +92,11 @@ DEFAULT_SIZES = (1, 64, 1024, 8192)
 N_ACTION_BATCHES = 64
 MEMORY_STEPS = 100
 MEMORY_TARGET_MIB = 1024.0
+#: vehicles per formation of the per-agent cost rows (``n_followers`` = these minus 1)
+PER_AGENT_FLEETS = (3, 9, 17, 33)
+#: the issue's targets: (a) parallel_env / MPE, (b) vector env / VMAS, fused / vector env,
+#: (d) per-agent cost at the largest / the smallest fleet
+TARGET_MPE, TARGET_VMAS, TARGET_FUSED, TARGET_PER_AGENT = 6.0, 3.0, 1.5, 1.5
 #: rows timed while other processes kept more cores busy than this are marked in the table
 NOISY_CORES = 0.15
 SINGLE_ID = "auv_envs/PipelineFollowing-v0"
@@ -97,6 +113,9 @@ GROUPS = (
     "tasks",
     "vmas",
     "fused",
+    "cores",
+    "per_agent",
+    "sb3",
     "memory",
 )
 PEER_GROUPS = ("mpe", "mpe_discrete", "vmas")
@@ -398,6 +417,108 @@ def build_formation_vector(n: int) -> Case:
         return False
 
     return Case(step, shape[0] * shape[1], close=getattr(env, "close", None))
+
+
+def build_formation_fleet(n: int, vehicles: int) -> Case:
+    """FormationVectorEnv of ``n`` scenarios of ``vehicles`` AUVs on the straight pipeline (so
+    that any fleet width fits: the default lanes alternate 7 m apart), the per-agent cost rows."""
+    from auv_envs.vector.formation_vector import FormationVectorEnv
+
+    env = FormationVectorEnv(n, n_followers=vehicles - 1, pipeline="straight")
+    space = env.action_space
+    acts = _uniform(np.random.default_rng(0), space.low, space.high, space.shape, np.float32)
+    env.reset(seed=0)
+
+    def step(i: int) -> bool:
+        env.step(acts[i % N_ACTION_BATCHES])
+        return False
+
+    return Case(step, n * env.n_agents, close=env.close, note="pipeline='straight'")
+
+
+def with_threads(build: Callable[[], Case], threads: int | None) -> Case:
+    """``build()`` timed with ``threads`` Numba threads (None: all of them, as by default)."""
+    try:
+        import numba
+    except ImportError as e:
+        raise Unavailable("unavailable (needs numba)") from e
+    before = numba.get_num_threads()
+    n = numba.config.NUMBA_NUM_THREADS if threads is None else threads
+    numba.set_num_threads(n)
+    try:
+        case = build()
+    except BaseException:
+        numba.set_num_threads(before)
+        raise
+    close = case.close
+
+    def restore() -> None:
+        try:
+            if close is not None:
+                close()
+        finally:
+            numba.set_num_threads(before)
+
+    case.close = restore
+    case.note = (f"{case.note}; " if case.note else "") + f"numba.set_num_threads({n})"
+    return case
+
+
+def numba_threads() -> int:
+    """Threads a Numba prange kernel may use here (1 without Numba)."""
+    try:
+        import numba
+    except ImportError:
+        return 1
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def run_sb3(num_envs: int, steps: int) -> Row:
+    """SB3 PPO training end to end on the native SB3 vector env of PipelineFollowing-v0:
+    ``model.learn(steps)`` (rollouts and updates), timed after one untimed iteration (JIT,
+    torch warm-up). ``calls/s``: vector-env steps per second of training (rollout steps of all
+    ``num_envs`` sub-envs, the updates' time included); ``env-steps/s``: env steps per second."""
+    name = "SB3 PPO learn, PipelineFollowingVecEnv"
+    log(f"  {name} (N={num_envs}, {steps} steps) ...")
+    try:
+        import torch
+        from stable_baselines3 import PPO
+
+        from auv_envs.vector.sb3_vec import make_sb3_vec_env
+    except ImportError as e:
+        return Row("sb3", name, num_envs, status=f"skipped (not installed: {_short(e, 60)})")
+    n_steps = 128
+    per_iter = n_steps * num_envs
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # a small MLP: threads only add overhead (and take the cores)
+    try:
+        venv = make_sb3_vec_env(num_envs)
+        venv.seed(0)
+        model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=256, n_epochs=4,
+                    device="cpu", seed=0, verbose=0)  # fmt: skip
+        model.learn(total_timesteps=per_iter)  # warm-up iteration, untimed
+        iters = max(1, round(steps / per_iter))
+        before = cpu_snapshot()
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=iters * per_iter, reset_num_timesteps=False)
+        elapsed = time.perf_counter() - t0
+        noise = others_cpu(before, cpu_snapshot())
+        venv.close()
+    except Exception as e:  # noqa: BLE001 - a failing row must not stop the benchmark
+        traceback.print_exc(file=sys.stderr)
+        return Row("sb3", name, num_envs, status=f"failed ({_short(e)})")
+    finally:
+        torch.set_num_threads(threads)
+    row = Row("sb3", name, num_envs, num_envs, others_cpu=noise, attempts=1)
+    row.calls_per_s = iters * n_steps / elapsed  # vector-env steps (of N sub-envs) per second
+    row.repeats = [row.calls_per_s]
+    row.steps_timed = iters * per_iter
+    row.note = (
+        f"{iters} PPO iterations of n_steps={n_steps} x N, batch 256, 4 epochs, MlpPolicy, "
+        "torch 1 thread; env-steps/s = training env steps/s"
+    )
+    log(f"    {row.env_steps_per_s:,.0f} training env-steps/s")
+    return row
 
 
 def _formation_action_shape(env, n: int) -> tuple[int, int, int]:
@@ -760,7 +881,7 @@ def target_checks(rows: list[Row], total: int, formation_n: int, vmas_n: int) ->
         _check(
             "(a) formation_v0.parallel_env().step (3 AUVs) / MPE simple_spread N=3 (cont.) steps/s",
             ratio,
-            10.0,
+            TARGET_MPE,
             True,
             "needs rows parallel and mpe",
             (par, mpe),
@@ -780,7 +901,7 @@ def target_checks(rows: list[Row], total: int, formation_n: int, vmas_n: int) ->
             _check(
                 f"(b) {label} N={n} ({veh} veh) / VMAS simple_spread {va} agents, agent-steps/s",
                 r,
-                3.0,
+                TARGET_VMAS,
                 True,
                 f"needs rows {group} N={n} and vmas N={vmas_n}",
                 (row, vmas),
@@ -790,14 +911,32 @@ def target_checks(rows: list[Row], total: int, formation_n: int, vmas_n: int) ->
         checks.append(
             _check(
                 f"(b) fused reference ({fused_kind}, {fused.vehicles if fused else '?'} veh) / "
-                f"{label} N={n}: slowdown, aim <= 2",
+                f"{label} N={n}: slowdown",
                 r,
-                2.0,
+                TARGET_FUSED,
                 False,
                 f"needs rows fused and {group} N={n}",
                 (row, fused),
             )
         )
+    fleets = [_find(rows, "per_agent", name_has=f" {v} AUVs") for v in PER_AGENT_FLEETS]
+    ok = [r for r in fleets if r is not None and r.vehicle_steps_per_s]
+    cost = None
+    if len(ok) == len(PER_AGENT_FLEETS):
+        cost = (1.0 / ok[-1].vehicle_steps_per_s) / (1.0 / ok[0].vehicle_steps_per_s)
+    checks.append(
+        _check(
+            f"(d) FormationVectorEnv cost per agent-step, {PER_AGENT_FLEETS[-1]} / "
+            f"{PER_AGENT_FLEETS[0]} AUVs per formation",
+            cost,
+            TARGET_PER_AGENT,
+            False,
+            "needs the per_agent rows",
+            fleets,
+        )
+    )
+    if ok:
+        checks[-1]["per_agent_ns"] = {r.name.split()[1]: 1e9 / r.vehicle_steps_per_s for r in ok}
     mem = _find(rows, "memory", name_has="FormationVectorEnv")
     checks.append(
         _check(
@@ -810,8 +949,20 @@ def target_checks(rows: list[Row], total: int, formation_n: int, vmas_n: int) ->
     )
     if mem:
         checks[-1]["peak_mib"] = mem.extra["peak_mib"]
+    for label in ("make_vec PipelineFollowing-v0", "FormationVectorEnv"):
+        one = _find(rows, "cores", name_has=f"{label}, 1 thread")
+        many = [r for r in rows if r.group == "cores" and r.status == "ok"
+                and r.name.startswith(f"{label}, ") and r is not one]  # fmt: skip
+        if one is not None and many:
+            speedup = many[0].calls_per_s / one.calls_per_s
+            label_e = f"(e) {label}: {many[0].name.split(', ')[1]} / 1 thread, speed-up"
+            c = _check(label_e, speedup, 1.0, True, "", (one, many[0]))
+            c["result"] = "INFO"
+            checks.append(c)
     if total != 8192:
-        for c in checks[1:-1]:
+        for c in checks[1:]:
+            if "(c)" in c["label"]:
+                continue
             c["size_note"] = f"measured at {total} vehicles, the target is stated at 8192"
     return checks
 
@@ -821,7 +972,10 @@ def format_checks(checks: list[dict]) -> str:
     for c in checks:
         ratio = "-" if c["ratio"] is None else f"{c['ratio']:.2f}x"
         extra = f" ({c['peak_mib']:.0f} MiB)" if "peak_mib" in c else ""
-        sign = ">=" if "(a)" in c["label"] or "VMAS" in c["label"] else "<="
+        if "per_agent_ns" in c:
+            extra = " (" + ", ".join(f"{k} AUVs {v:,.0f} ns" for k, v in c["per_agent_ns"].items())
+            extra += ")"
+        sign = ">=" if "(a)" in c["label"] or "VMAS" in c["label"] or "(e)" in c["label"] else "<="
         lines.append(
             f"{c['result']:<5} {c['label']}: {ratio}{extra} (target {sign} {c['target']:g})"
         )
@@ -873,6 +1027,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--no-peers", action="store_true", help="leave out MPE and VMAS")
     p.add_argument(
+        "--sb3-steps",
+        type=int,
+        default=None,
+        help="env steps of the timed SB3 PPO training (default 10000 x --seconds, at least "
+        "2048: 20000 at the default --seconds 2)",
+    )
+    p.add_argument(
+        "--sb3-envs", type=int, default=16, help="sub-envs of the SB3 PPO row (default 16)"
+    )
+    p.add_argument(
         "--noise-cores",
         type=float,
         default=0.15,
@@ -912,6 +1076,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         args.total_vehicles = max(args.sizes)
     if args.memory_envs is None:
         args.memory_envs = max(args.sizes)
+    if args.sb3_steps is None:
+        args.sb3_steps = max(2048, round(10000 * args.seconds))
+    if args.sb3_steps < 1 or args.sb3_envs < 1:
+        p.error("--sb3-steps and --sb3-envs must be >= 1")
     return args
 
 
@@ -967,6 +1135,19 @@ def plan(args: argparse.Namespace) -> tuple[list[tuple], int, int]:
         lambda: build_fused("formation", formation_n))  # fmt: skip
     add("fused", "ref: RK4 dynamics kernel only, single", total,
         lambda: build_fused("single", total, dynamics_only=True))  # fmt: skip
+    threads = numba_threads()
+    for label, n, build in (
+        ("make_vec PipelineFollowing-v0", total, build_gym_vector),
+        ("FormationVectorEnv", formation_n, build_formation_vector),
+    ):
+        for k in dict.fromkeys((1, threads)):
+            add("cores", f"{label}, {k} thread{'s' * (k > 1)}", n,
+                lambda n=n, build=build, k=k: with_threads(lambda: build(n), k))  # fmt: skip
+    for v in PER_AGENT_FLEETS:
+        n = max(1, round(total / v))
+        add("per_agent", f"FormationVectorEnv {v} AUVs/formation", n,
+            lambda n=n, v=v: build_formation_fleet(n, v))  # fmt: skip
+    add("sb3", "sb3", args.sb3_envs, None)
     add("memory", "formation_vector", args.memory_envs, None)
     return rows, formation_n, vmas_n
 
@@ -1010,7 +1191,9 @@ def run(args: argparse.Namespace) -> dict:
     t_start = time.perf_counter()
     for k, (group, name, n, build) in enumerate(steps, 1):
         log(f"[{k}/{len(steps)}] {group}")
-        if group == "memory":
+        if group == "sb3":
+            rows.append(run_sb3(n, args.sb3_steps))
+        elif group == "memory":
             rows.append(run_memory(name, n))
             if rows[-1].status != "ok":  # the bare task as a stand-in, labelled as such
                 rows.append(run_memory("formation_task", n))

@@ -65,6 +65,18 @@ def test_tiny_run_prints_a_table(tmp_path):
     single = next(r for r in data["rows"] if r["group"] == "single")
     assert single["status"] == "ok" and single["calls_per_s"] > 0
     assert len(single["repeats"]) == 3
+    # the rows beside the original ones: one vs all Numba threads, the per-agent cost from 3
+    # to 33 AUVs per formation, SB3 PPO training end to end (its steps scale with --seconds)
+    groups = [r["group"] for r in data["rows"]]
+    assert groups.count("cores") >= 2 and groups.count("per_agent") == 4
+    fleets = [r["vehicles"] for r in data["rows"] if r["group"] == "per_agent"]
+    assert fleets == [3, 9, 17, 33]
+    assert all(r["status"] == "ok" for r in data["rows"] if r["group"] in ("cores", "per_agent"))
+    sb3 = next(r for r in data["rows"] if r["group"] == "sb3")
+    if importlib.util.find_spec("stable_baselines3") is not None:
+        assert sb3["status"] == "ok" and sb3["env_steps_per_s"] > 0
+    assert "(d) FormationVectorEnv cost per agent-step" in out
+    assert "1 thread" in out
     assert elapsed < TINY_RUN_LIMIT_S
 
 
