@@ -142,6 +142,9 @@ def test_reset_rows_equals_masked_reset_rows(kind, kw) -> None:
     for name in ("last_terms", "last_delta_s", "last_slot_xyz"):
         np.testing.assert_array_equal(getattr(task, name), getattr(twin, name), err_msg=name)
     np.testing.assert_array_equal(task.coverage._seen, twin.coverage._seen)
+    for f in ("s_e", "y_e", "sigma", "target_xyz"):  # reset_rows keeps the cache of the others
+        ref, got = getattr(task.sim.observables(), f), getattr(twin.sim.observables(), f)
+        np.testing.assert_array_equal(ref, got)
     for _ in range(40):
         a = rng.uniform(-1.2, 1.2, (7, task.n_agents, task.act_dim))
         one, two = task.step(a), twin.step(a)

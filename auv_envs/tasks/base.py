@@ -236,10 +236,16 @@ class BaseTask:
             return obs[rows], take_rows(infos, rows)
         if seeds is not None:
             seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
-        self.sim.reset(seeds=seeds, mask=mask)
+        sim = self.sim
+        cached = sim._obs_buffer if sim._obs is not None else None
+        sim.reset(seeds=seeds, mask=mask)
         self._on_reset(mask)
         self.coverage.reset(mask)
-        ob = self.sim.observe_rows(rows)
+        ob = sim.observe_rows(rows)
+        if cached is not None:  # the other envs' observables stay valid: a new buffer with them
+            buf = cached.copy()
+            buf[rows] = ob
+            sim._obs_buffer, sim._obs = buf, observables_of(buf)
         obs = self.layout.build(self.sim, rows=rows, ob=ob)
         n = rows.shape[0]
         _, infos = self._rewards_compiled(None, np.zeros((n, self.n_agents, self.act_dim)),
