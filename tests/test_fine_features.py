@@ -100,3 +100,28 @@ def test_lead_gap_is_zero_before_the_first_message_and_in_learned_mode():
 def test_bad_fine_scale_is_named(bad):
     with pytest.raises((ValueError, TypeError), match="fine_error_scale_m"):
         gym.make("auv_envs/PipelineFollowing-v0", fine_error_scale_m=bad)
+
+
+@pytest.mark.parametrize("kind", ["pipeline", "formation"])
+def test_reset_rows_builds_the_fine_features_of_the_reset_envs(kind):
+    """The vector envs' auto-reset (``reset_rows``) gives the rows of a full masked reset."""
+
+    def make():
+        if kind == "pipeline":
+            return PipelineFollowingTask(
+                PipelineFollowingOptions.from_kwargs(fine_error_scale_m=0.5), 4
+            )
+        return FormationTask(FormationOptions.from_kwargs(fine_error_scale_m=0.5), 4)
+
+    a, b = make(), make()
+    for t in (a, b):
+        obs, _ = t.reset(seeds=np.arange(4))
+    policy = AnalyticPolicy(a)
+    for _ in range(25):  # messages received, errors settling
+        act = policy.act(obs)
+        obs, *_ = a.step(act)
+        b.step(act)
+    mask = np.array([True, False, True, False])
+    rows, _ = a.reset_rows(np.array([11, 12]), mask)
+    full, _ = b.reset(seeds=np.array([11, 12]), mask=mask)
+    np.testing.assert_array_equal(rows, full[mask])

@@ -77,6 +77,12 @@ class Observables:
     target_xyz: np.ndarray  #: virtual-target position (num_envs, n_vehicles, 3) (m)
 
 
+def observables_of(ob: np.ndarray) -> Observables:
+    """The :class:`Observables` views of a compiled observables buffer ``(E, V, 14)`` (the
+    columns of ``kernels.OBS_FIELDS``)."""
+    return Observables(*(ob[..., i] for i in range(11)), target_xyz=ob[..., 11:14])
+
+
 def build_paths(config: SimConfig) -> tuple[list[PathTable], list[PathTable]]:
     """(pipelines, vehicle paths); vehicle path ``p * n_vehicles + v`` belongs to pipeline p.
 
@@ -346,7 +352,7 @@ class Simulator:
                 self.pipeline_index, self.config.virtual_target_gain, self._tables, b.kmax, b.ds,
                 b.n_samples, b.lengths, out,
             )  # fmt: skip
-            self._obs = Observables(*(out[..., i] for i in range(11)), target_xyz=out[..., 11:14])
+            self._obs = observables_of(out)
         elif self._obs is None:
             y = self.state
             pt = self.bank.lookup(self.path_index, y[..., st.S])
@@ -369,6 +375,23 @@ class Simulator:
                 target_xyz=np.stack([pt.x, pt.y, pt.z], axis=-1),
             )
         return self._obs
+
+    def observe_rows(self, rows: np.ndarray) -> np.ndarray:
+        """The compiled observables buffer ``(n, n_vehicles, 14)`` (``kernels.OBS_FIELDS``) of
+        the envs ``rows`` only (Numba backend): the same values as those rows of
+        :meth:`observables`, at a cost proportional to ``n``; the cache is left alone."""
+        n, V = rows.shape[0], self.n_vehicles
+        out = np.empty((n, V, len(kernels.OBS_FIELDS)))
+        b = self.bank
+        kernel = kernels.observe_parallel if n * V >= kernels.PARALLEL_THRESHOLD else (
+            kernels.observe_serial)  # fmt: skip
+        kernel(
+            self.state[rows], self.path_index[rows], self.lateral_offsets,
+            self.pipeline_bank.psi_start, self.pipeline_index[rows],
+            self.config.virtual_target_gain, self._tables, b.kmax, b.ds, b.n_samples, b.lengths,
+            out,
+        )  # fmt: skip
+        return out
 
     def sigma_of(self, s: np.ndarray) -> np.ndarray:
         """Pipeline arc length (m) at own-path arc lengths ``s`` (num_envs, n_vehicles)."""

@@ -86,13 +86,14 @@ which includes the airtime and the range delay.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from auv_envs.core import state as st
 from auv_envs.core.frenet import wrap_angle  # noqa: F401  (re-exported for policies)
-from auv_envs.core.simulator import Simulator
+from auv_envs.core.simulator import Simulator, observables_of
 from auv_envs.tasks import kernels as tk
 
 __all__ = ["ObservationLayout", "PathSampler", "power_of_two_at_least"]
@@ -283,40 +284,51 @@ class ObservationLayout:
         k = int(np.flatnonzero(self.others[receiver] == sender)[0])
         return self.shared_start + 3 * k
 
-    def build(self, sim: Simulator) -> np.ndarray:
-        """The observation array ``(num_envs, n_agents, dim)`` of the simulator's current state."""
+    def build(self, sim: Simulator, rows=None, ob=None) -> np.ndarray:
+        """The observation array ``(num_envs, n_agents, dim)`` of the simulator's current state
+        (with ``rows``: of those envs only, ``ob`` their ``Simulator.observe_rows`` buffer)."""
+        base = self._build_base(sim, rows, ob)
         if self.fine_error_scale_m is None:
-            return self._build_base(sim)
-        base = self._build_base(sim)
-        o = sim.observables()
+            return base
+        if rows is None:
+            o = sim.observables()
+        elif ob is not None:
+            o = observables_of(ob)
+        else:  # the NumPy reference: the rows of every field
+            o = sim.observables()
+            o = type(o)(**{f.name: getattr(o, f.name)[rows] for f in dataclasses.fields(o)})
         out = np.empty(base.shape[:-1] + (self.dim,))
         out[..., : self._fine_start] = base
         fine = out[..., self._fine_start : self._fine_start + 3]
         fine[..., 0], fine[..., 1], fine[..., 2] = o.s_e, o.y_e, o.psi_e
         np.tanh(fine / self._fine_div, out=fine)
         if self._gap:
-            g = self._lead_gap(sim, o)
+            g = self._lead_gap(sim, o, rows)
             out[..., -2] = np.clip(g / ERR_SCALE, -1.0, 1.0)
             out[..., -1] = np.tanh(g / self.fine_error_scale_m)
         return out
 
-    def _lead_gap(self, sim: Simulator, o) -> np.ndarray:
-        """``(E, V)`` the dead-reckoned gap to the leader's message (m, see the docstring)."""
+    def _lead_gap(self, sim: Simulator, o, rows=None) -> np.ndarray:
+        """``(E, V)`` the dead-reckoned gap to the leader's message (m, see the docstring), of
+        the envs ``rows`` (all when None)."""
+        sel = slice(None) if rows is None else rows
         if self.learned_message:
-            return np.zeros((sim.num_envs, self.n_agents))
+            return np.zeros(o.sigma.shape)
         ch = sim.channel
-        ref = _age_reference_s(ch)[:, 0, :]  # (E, V) from the leader to every receiver
+        ref = _age_reference_s(ch)[sel, 0, :]  # (E, V) from the leader to every receiver
         never = ref == -np.inf
-        age = sim.time_s[:, None] - np.where(never, 0.0, ref)
-        g = ch.last_value[:, 0, :] + self.leader_speed * age - sim.along_track_offsets - o.sigma
+        age = sim.time_s[sel, None] - np.where(never, 0.0, ref)
+        g = ch.last_value[sel, 0, :] + self.leader_speed * age - sim.along_track_offsets - o.sigma
         g = np.where(never, 0.0, g)
         g[:, 0] = 0.0
         return g
 
-    def _build_base(self, sim: Simulator) -> np.ndarray:
+    def _build_base(self, sim: Simulator, rows=None, ob=None) -> np.ndarray:
         """Every component but the fine error features."""
         if self._use_kernel:
-            return self._build_compiled(sim)
+            return self._build_compiled(sim, rows, ob)
+        if rows is not None:
+            return self._build_base(sim)[rows]
         o = sim.observables()
         y = sim.state
         s = y[..., st.S]
@@ -346,25 +358,32 @@ class ObservationLayout:
             return own
         return np.concatenate([own, self._shared(sim)], axis=-1)
 
-    def _build_compiled(self, sim: Simulator) -> np.ndarray:
-        sim.observables()  # fills sim._obs_buffer
-        E, V = sim.num_envs, sim.n_vehicles
+    def _build_compiled(self, sim: Simulator, rows=None, ob=None) -> np.ndarray:
+        V = sim.n_vehicles
+        if rows is None:
+            sim.observables()  # fills sim._obs_buffer
+            ob, y, pidx, t = sim._obs_buffer, sim.state, sim.path_index, sim.time_s
+        else:
+            y, pidx, t = sim.state[rows], sim.path_index[rows], sim.time_s[rows]
+        E = y.shape[0]
         out = np.empty((E, V, self._fine_start))
         p = self._paths
-        tk.own_observation(
-            sim.state, sim._obs_buffer, p.table, p.lengths, p.ds, p.n_samples, p.kmax,
-            sim.path_index, self.preview_m, self.leader_speed, self._inv_own, self._low_own,
-            self._high_own, out,
+        own = tk.own_observation_parallel if E * V >= tk.PARALLEL_THRESHOLD else tk.own_observation
+        own(
+            y, ob, p.table, p.lengths, p.ds, p.n_samples, p.kmax, pidx, self.preview_m,
+            self.leader_speed, self._inv_own, self._low_own, self._high_own, out,
         )  # fmt: skip
         if self.shared:
             if V == 1:
                 out[..., self.own_dim :] = self._lane
             else:
                 ch = sim.channel
+                ref, val = _age_reference_s(ch), ch.last_value
+                if rows is not None:
+                    ref, val = ref[rows], val[rows]
                 tk.shared_observation(
-                    _age_reference_s(ch), ch.last_value, sim.time_s, self._others_c,
-                    float(self.message_scale), AGE_SCALE, AGE_BOUND, self._lane_c,
-                    self.own_dim, out,
+                    ref, val, t, self._others_c, float(self.message_scale), AGE_SCALE,
+                    AGE_BOUND, self._lane_c, self.own_dim, out,
                 )  # fmt: skip
         return out
 
