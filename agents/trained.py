@@ -289,6 +289,13 @@ class TrainedPolicy:
         self.residual = None
         if self.kind != self.base_kind:
             self.residual = self._residual_part(env, residual)
+        #: the lane reflection of an ``env.mirror_lanes`` model (agents.mirror), else None
+        self.mirror = None
+        self._slot_agents = self._vector_slot_agents(env)
+        if env_cfg.get("mirror_lanes", False):
+            from agents.mirror import LaneMirror
+
+            self.mirror = LaneMirror.of_task(self._task)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -325,6 +332,14 @@ class TrainedPolicy:
         if learner not in names:
             raise ValueError(f"the model's learner {learner!r} is not an agent of {list(names)}")
         return (names.index(learner),)
+
+    @staticmethod
+    def _vector_slot_agents(env) -> np.ndarray | None:
+        """The vehicle of each slot of a ``FormationSB3VecEnv`` (under any wrappers), else None."""
+        inner = getattr(env, "unwrapped", env)
+        while not hasattr(inner, "slot_agent") and hasattr(inner, "venv"):
+            inner = inner.venv
+        return np.asarray(inner.slot_agent) if hasattr(inner, "slot_agent") else None
 
     def _residual_part(self, env, raw) -> Any:
         """The analytic part of a residual model for the agents it drives in ``env``."""
@@ -448,7 +463,7 @@ class TrainedPolicy:
             out: dict[str, np.ndarray] = {}
             if mine:
                 own = np.stack([np.asarray(observations[n], dtype=np.float64) for n in mine])
-                acts = self.predict(own)
+                acts = self._predict_as(own, [self._names.index(n) for n in mine])
                 if self.residual is not None:  # any subset of its agents (AEC: one at a time)
                     who = [self._names.index(n) for n in mine]
                     acts = self.residual.apply(own[None], acts[None], who)[0]
@@ -459,12 +474,25 @@ class TrainedPolicy:
             return {n: out[n] for n in observations}
         obs = np.asarray(observations, dtype=np.float64)
         if self._mode != "batch" or self._analytic is None:
-            return self._compose(obs, self.predict(obs))
+            return self._compose(obs, self._predict_as(obs, self._slot_agents))
         if obs.ndim != 3 or obs.shape[1] != len(self._names):
             raise ValueError(
                 f"observations must be (num_envs, {len(self._names)}, obs_dim), got {obs.shape}"
             )
         acts = self._analytic.act(obs)
         mine = list(self._mine)
-        acts[:, mine] = self._compose(obs[:, mine], self.predict(obs[:, mine]))
+        acts[:, mine] = self._compose(obs[:, mine], self._predict_as(obs[:, mine], mine))
         return acts
+
+    def _predict_as(self, obs: np.ndarray, agents) -> np.ndarray:
+        """:meth:`predict` for the observations ``(..., K, obs_dim)`` of the vehicles ``agents``
+        (K of them), through the lane mirror of an ``env.mirror_lanes`` model."""
+        if self.mirror is None:
+            return self.predict(obs)
+        if agents is None:
+            raise ValueError(
+                "a mirror_lanes model needs to know which follower each observation is of: use "
+                "it on the formation (PettingZoo, batched task or FormationSB3VecEnv)"
+            )
+        mirrored = self.mirror.observations(obs, agents)
+        return self.mirror.actions(self.predict(mirrored), agents)

@@ -7,6 +7,7 @@ import importlib.util
 import json
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import gymnasium as gym
@@ -70,6 +71,7 @@ def runs(tmp_path_factory) -> dict[str, Path]:
         "leader_gate": train_tiny(
             tmp, "gate", tiny_config("leader_gate", gate={"bits_weight": 0.2})
         ),
+        "mirror": train_tiny(tmp, "mirror", tiny_config("formation_shared", mirror_lanes=True)),
     }
 
 
@@ -97,10 +99,11 @@ def test_train_writes_its_outputs(runs, kind):
     )
     assert best["select"] == select == cfg["eval"]["select"]
     rows = list(csv.DictReader((out / "eval_log.csv").open()))
-    values = [float(r[select]) for r in rows]
-    # every 256 steps plus the final model: the best is the smallest of them
-    assert len(rows) >= 2 and best["value"] == pytest.approx(min(values))
-    assert int(rows[values.index(min(values))]["timesteps"]) == best["timesteps"]
+    costs = [(float(r["lost_frac"]), float(r[select])) for r in rows]
+    # every 256 steps plus the final model: the best loses fewest episodes, then has the
+    # smallest selection metric
+    assert len(rows) >= 2 and best["value"] == pytest.approx(min(costs)[1])
+    assert int(rows[costs.index(min(costs))]["timesteps"]) == best["timesteps"]
     if kind == "leader_gate":
         assert np.isfinite(result["policies"]["trained"]["gate_cost"])
     for m in result["policies"].values():
@@ -318,6 +321,53 @@ def test_tensorboard_logs_losses_and_env_terms(runs):
 def _weights(options_cls):
     rw = options_cls.from_kwargs(**SHORT).reward_weights
     return rw.term_names(), rw.vector()
+
+
+def test_mirror_lanes_model_acts_through_the_reflection(runs):
+    from agents.mirror import LaneMirror
+
+    env = formation_v0.parallel_env(**SHORT)
+    policy = TrainedPolicy.load(runs["mirror"], env)
+    assert policy.mirror is not None
+    obs, _ = env.reset(seed=3)
+    mirror = LaneMirror.of_task(env.unwrapped.task)
+    acts = policy.act(obs)
+    for k, name in ((1, "follower_1"), (2, "follower_2")):
+        seen = mirror.observations(np.asarray(obs[name])[None], [k])
+        expect = mirror.actions(policy.predict(seen), [k])[0]
+        np.testing.assert_allclose(acts[name], expect, atol=1e-6)  # float32 batching
+    left = np.flatnonzero(mirror.flip)
+    assert left.size == 1 and not np.allclose(
+        acts[env.possible_agents[left[0]]],
+        policy.predict(np.asarray(obs[env.possible_agents[left[0]]])[None])[0],
+    )
+    with pytest.raises(ValueError, match="mirror_lanes"):
+        resolve_config({**tiny_config("pipeline", mirror_lanes=True)})
+
+
+def test_a_model_that_loses_vehicles_is_never_the_best():
+    from train.callbacks import PeriodicEvalCallback
+
+    base = {"mean_return": 0.0, "mean_abs_y_e_m": 1.0}
+    results = iter([
+        {**base, "mean_abs_delta_s_m": 5.0, "lost_frac": 0.0},
+        {**base, "mean_abs_delta_s_m": 0.5, "lost_frac": 0.5},  # short lost episodes
+        {**base, "mean_abs_delta_s_m": 4.0, "lost_frac": 0.0},
+    ])  # fmt: skip
+    kept = []
+    cb = PeriodicEvalCallback(Path("/dev/null"), 1, lambda m: next(results), log=lambda s: None,
+                              select="mean_abs_delta_s_m",
+                              on_best=lambda m, metrics: kept.append(metrics))  # fmt: skip
+
+    class Model:
+        num_timesteps = 0
+        logger = type("Logger", (), {"record": lambda *a: None})()
+
+    cb.model = Model()
+    cb.path = Path(tempfile.mkdtemp()) / "eval_log.csv"
+    for _ in range(3):
+        cb.evaluate_now()
+    assert [m["mean_abs_delta_s_m"] for m in kept] == [5.0, 4.0]
 
 
 def test_checkpoints_written(runs):

@@ -9,8 +9,10 @@
 * :class:`PeriodicEvalCallback` evaluates the current model every ``every_steps`` transitions on
   the fixed seeded validation episodes (:func:`train.evaluation.run_episodes`), appends the
   metrics to ``eval_log.csv``, records them in SB3's logger (``eval/...``) and, when the
-  selection metric (``select``: minimised, ``mean_return`` maximised) is the best so far, calls
-  ``on_best(model, metrics)`` (the training program saves ``best_model.zip`` there).
+  model is the best so far, calls ``on_best(model, metrics)`` (the training program saves
+  ``best_model.zip`` there). Best: the smallest share of lost episodes first (a model that loses
+  vehicles never beats one that does not: a lost episode ends early and can show a small mean
+  error), then the selection metric (``select``: minimised, ``mean_return`` maximised).
 * :class:`EnvTermsCallback` records the env's reward terms and errors in SB3's logger (so in
   TensorBoard): per rollout, the mean over steps, sub-envs and learned vehicles of every reward
   term's weighted contribution to the per-step reward (``env/reward_term/<name>``) and of the
@@ -157,7 +159,7 @@ class PeriodicEvalCallback(BaseCallback):
         append: bool = False,
         select: str = "mean_return",
         on_best: Callable[[Any, dict[str, Any]], None] | None = None,
-        best: float | None = None,
+        best: dict[str, Any] | None = None,
     ):
         super().__init__(0)
         self.path = Path(path)
@@ -167,17 +169,19 @@ class PeriodicEvalCallback(BaseCallback):
         self.append = append
         self.select = select
         self.on_best = on_best
-        #: the best selection metric so far, as a cost (lower is better); a resumed run passes
-        #: the one it had
-        self.best_cost = math.inf if best is None else self._cost(best)
+        #: the best (lost share, selection metric as a cost) so far, lower is better; a resumed
+        #: run passes the best.json it had
+        self.best_cost = (math.inf, math.inf) if best is None else self._cost(best)
         self.best_steps: int | None = None
         self.last_eval_steps: int | None = None
         self._next = self.every_steps
         self._t0 = time.perf_counter()
         self.rows: list[dict[str, Any]] = []
 
-    def _cost(self, value: float) -> float:
-        return -float(value) if self.select == "mean_return" else float(value)
+    def _cost(self, metrics: dict[str, Any]) -> tuple[float, float]:
+        value = float(metrics[self.select])
+        lost = float(metrics.get("lost_frac", 0.0))
+        return (lost, -value if self.select == "mean_return" else value)
 
     def _on_training_start(self) -> None:
         if self.append and self.path.is_file():
@@ -216,8 +220,8 @@ class PeriodicEvalCallback(BaseCallback):
         value = m.get(self.select)
         best = ""
         if isinstance(value, (int, float)) and np.isfinite(value):
-            if self._cost(value) < self.best_cost:
-                self.best_cost = self._cost(value)
+            if self._cost(m) < self.best_cost:
+                self.best_cost = self._cost(m)
                 self.best_steps = int(steps)
                 best = f" (best {self.select} so far)"
                 if self.on_best is not None:

@@ -11,13 +11,17 @@ Layout (see ``train/configs/*.yaml`` for commented examples)::
                                 # is a correction, clip(a_analytic + scale * a_learned, -1, 1)
       leader_variant: paper     # formation_shared / formation_residual: the analytic leader's
                                 # speed law
-      gate: {formation_weight: 10, bits_weight: 0.1, max_interval_s: 5, variant: feedforward}
+      mirror_lanes: false       # formation_shared only (agents.mirror): the shared network
+                                # sees the followers left of the leader reflected to the right
+      gate: {formation_weight: 10, bits_weight: 1.0, max_interval_s: 5, variant: feedforward}
                                 # leader_gate only (agents.learned_gate): the learned transmit
                                 # gate's reward weights, heartbeat and the analytic speed law
     algo:
       name: PPO | SAC
       policy: MlpPolicy
-      hyperparameters: {...}    # keyword arguments of the SB3 algorithm's constructor
+      hyperparameters: {...}    # keyword arguments of the SB3 algorithm's constructor;
+                                # learning_rate and clip_range may be 'lin_<start>': a linear
+                                # decay from <start> to 0 over the run (RL Zoo's notation)
       policy_kwargs: {...}      # of its policy (activation_fn by name: tanh, relu, elu, ...)
     total_timesteps: 200000     # environment transitions (formation_shared: agent transitions)
     num_envs: 32                # sub-envs (formation_shared: scenarios, x n_followers slots)
@@ -99,7 +103,7 @@ ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "Leak
 TOP_KEYS = {"env", "algo", "total_timesteps", "num_envs", "seed", "device", "verbose", "eval"}
 TOP_KEYS |= {"normalize_reward", "torch_threads", "checkpoint_every_steps", "tensorboard"}
 TOP_KEYS |= {"normalize_observation"}
-ENV_KEYS = {"kind", "options", "leader_variant", "gate"}
+ENV_KEYS = {"kind", "options", "leader_variant", "gate", "mirror_lanes"}
 ALGO_KEYS = {"name", "policy", "hyperparameters", "policy_kwargs"}
 EVAL_KEYS = {"episodes", "every_steps", "seed", "options", "select", "test_seed", "test_episodes"}
 #: constructor arguments that the program sets itself (not hyperparameters)
@@ -233,10 +237,45 @@ def check_env_options(kind: str, options: Mapping[str, Any], section: str = "env
         raise ValueError(f"{section}: {e}") from None
 
 
+#: hyperparameters that may be a linear schedule, ``"lin_<start>"`` (RL Zoo's notation)
+SCHEDULABLE = ("learning_rate", "clip_range")
+
+
+def linear_schedule(text: str, key: str):
+    """``"lin_3e-4"`` -> SB3 schedule ``progress_remaining -> 3e-4 * progress_remaining``
+    (from the value at the start to 0 at the end of training); ``ValueError`` naming ``key``
+    otherwise."""
+    start = None
+    if isinstance(text, str) and text.startswith("lin_"):
+        try:
+            start = float(text[4:])
+        except ValueError:
+            start = None
+    if start is None or not math.isfinite(start) or start <= 0:
+        raise ValueError(
+            f"algo.hyperparameters.{key} must be a number or 'lin_<start>' (a linear decay to 0, "
+            f"e.g. 'lin_3e-4'), got {text!r}"
+        )
+    return _Linear(start)
+
+
+class _Linear:
+    """A picklable linear schedule (SB3 saves the schedule with the model)."""
+
+    def __init__(self, start: float):
+        self.start = start
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.start * progress_remaining
+
+
 def _check_algo(algo: dict[str, Any]) -> None:
     cls = algo_class(algo["name"])
     params = set(inspect.signature(cls.__init__).parameters) - _RESERVED
     check_keys("algo.hyperparameters", algo["hyperparameters"], params)
+    for key in SCHEDULABLE:
+        if isinstance(algo["hyperparameters"].get(key), str):
+            linear_schedule(algo["hyperparameters"][key], key)
     policy = algo["policy"]
     if not isinstance(policy, str) or policy not in cls.policy_aliases:
         raise ValueError(
@@ -281,6 +320,11 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
         GateSpec.from_mapping(env["gate"])
     elif "gate" in env:
         raise ValueError("env.gate applies to env.kind leader_gate only")
+    if "mirror_lanes" in env:
+        if not isinstance(env["mirror_lanes"], bool):
+            raise ValueError(f"env.mirror_lanes must be true or false, got {env['mirror_lanes']!r}")
+        if env["mirror_lanes"] and kind != "formation_shared":
+            raise ValueError("env.mirror_lanes applies to env.kind formation_shared only")
     check_env_options(kind, env["options"])
     algo = as_mapping("algo", cfg["algo"])
     check_keys("algo", algo, ALGO_KEYS)

@@ -152,7 +152,7 @@ def plot(curves: dict[str, Any], path: Path, title: str = "") -> None:
     n = y.shape[0]
     ax.set_title(title or f"{curves['algo']} on {curves['kind']}: {n} seed{'s' * (n != 1)}")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="best", framealpha=0.8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

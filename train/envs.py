@@ -49,6 +49,7 @@ def make_train_env(
     gamma: float = 0.99,
     gate: Mapping[str, Any] | None = None,
     normalize_observation: bool = False,
+    mirror_lanes: bool = False,
 ):
     """The SB3 VecEnv of ``kind`` with ``num_envs`` sub-envs (scenarios for ``formation_shared``),
     seeded so that its first reset uses ``seed + i`` for sub-env (scenario) ``i``.
@@ -68,6 +69,10 @@ def make_train_env(
         from agents.residual import make_residual_vec_env
 
         venv = make_residual_vec_env(venv, residual)
+    if mirror_lanes:
+        from agents.mirror import LaneMirrorVecEnv
+
+        venv = LaneMirrorVecEnv(venv)
     if normalize_reward or normalize_observation:
         from stable_baselines3.common.vec_env import VecNormalize
 

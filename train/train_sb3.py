@@ -64,9 +64,11 @@ from baselines.config_files import load_yaml, save_yaml
 from train.config import (
     ACTIVATIONS,
     CONFIG_DIR,
+    SCHEDULABLE,
     algo_class,
     apply_overrides,
     json_safe,
+    linear_schedule,
     package_versions,
     resolve_config,
     resolve_device,
@@ -328,6 +330,10 @@ def _build_model(cfg: dict[str, Any], venv, ckpt):
         if ckpt.replay_buffer is not None and hasattr(model, "load_replay_buffer"):
             model.load_replay_buffer(ckpt.replay_buffer)
         return model
+    hyper = dict(algo["hyperparameters"])
+    for key in SCHEDULABLE:
+        if isinstance(hyper.get(key), str):
+            hyper[key] = linear_schedule(hyper[key], key)
     try:
         return cls(
             algo["policy"],
@@ -336,7 +342,7 @@ def _build_model(cfg: dict[str, Any], venv, ckpt):
             seed=cfg["seed"],
             device=cfg["device"],
             verbose=cfg["verbose"],
-            **algo["hyperparameters"],
+            **hyper,
         )
     except (AssertionError, TypeError, ValueError) as e:
         raise ValueError(
@@ -372,6 +378,7 @@ def _build_env(cfg: dict[str, Any], ckpt):
         gamma=float(algo["hyperparameters"].get("gamma", 0.99)),
         gate=env.get("gate"),
         normalize_observation=cfg["normalize_observation"],
+        mirror_lanes=bool(env.get("mirror_lanes", False)),
     )
     normalized = cfg["normalize_reward"] or cfg["normalize_observation"]
     if ckpt is not None and ckpt.vecnormalize is not None and normalized:
@@ -440,7 +447,7 @@ def train(plan: Plan) -> dict[str, Any]:
         append=resumed,
         select=ev["select"],
         on_best=lambda m, metrics: _save_best(out, m, metrics, ev["select"]),
-        best=_previous_best(out) if resumed else None,
+        best=(_previous_best(out) or {}).get("validation") if resumed else None,
     )
     checkpoints = CheckpointCallback(out / "checkpoints", cfg["checkpoint_every_steps"])
     callbacks = [episodes_cb, periodic, EnvTermsCallback(venv), checkpoints]
@@ -473,7 +480,7 @@ def train(plan: Plan) -> dict[str, Any]:
     venv.close()
     t1 = time.perf_counter()
     steps = int(model.num_timesteps) - start
-    best = _previous_best(out, full=True)
+    best = _previous_best(out)
     best_model = algo_class(algo["name"]).load(str(out / "best_model.zip"), device=cfg["device"])
     best_obs = load_obs_normalizer(out / "best_model.zip")
     test_task = make_eval_task(
@@ -546,14 +553,10 @@ def _save_obs_stats(model, path: Path) -> None:
         vn.save(str(path))
 
 
-def _previous_best(out: Path, full: bool = False):
-    """The selection value of the best model saved in ``out`` (``full``: all of best.json);
-    None when there is none."""
+def _previous_best(out: Path) -> dict[str, Any] | None:
+    """best.json of the run in ``out`` (None when there is none)."""
     path = out / "best.json"
-    if not path.is_file():
-        return None
-    best = json.loads(path.read_text())
-    return best if full else best["value"]
+    return json.loads(path.read_text()) if path.is_file() else None
 
 
 def summary(result: dict[str, Any]) -> str:

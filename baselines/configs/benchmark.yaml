@@ -5,7 +5,13 @@ seed: 20000                  # episode i of every scenario starts from seed 2000
 variants: [paper, feedforward]   # analytic speed laws (they differ for the followers only)
 current_aware_variants: [feedforward]  # the same laws with the current-aware path follower
 baselines: true              # also ilos and (formation) analytic_event, see docs/baselines.md
-runs: []                     # training run folders (train.train_sb3 --out); --runs overrides
+runs:                        # trained policies: shipped models by name (agents/pretrained/) or
+  - ppo_pipeline             # training run folders (train.train_sb3 --out); --runs overrides,
+  - ppo_pipeline_residual    # and --runs with no value flies the analytic policies alone
+  - ppo_formation_shared
+  - ppo_formation_residual
+  - ppo_leader_gate
+  - ppo_leader_gate_b10
 device: cpu
 quick:                       # the reduced grid of --quick (every scenario and policy); the
   enabled: false             #   --quick flag sets enabled; --episodes still overrides episodes

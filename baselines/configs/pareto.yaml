@@ -19,9 +19,13 @@ event:                      # analytic_event: a message when the followers' pred
   thresholds_m: [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0]   # by more than this (m)
   max_interval_s: 5.0       # heartbeat (s), < the env's leader_timeout_s (10 s)
 # Learned transmit gates (train.train_sb3 run folders, model.zip paths or shipped model names),
-# each with the env options it was trained for (e.g. its budget); none ship yet:
-#   - {model: runs/gate_32bps, setting: budget_bps=32, options: {channel: {bandwidth_bps: 32.0}}}
-learned_gates: []
+# each with the env options it was trained for: the shipped gates learned under a 32 bit/s
+# budget (one 32-bit message a second at most) at two prices of a message
+learned_gates:
+  - {model: ppo_leader_gate, setting: "budget=32bps,price=1",
+     options: {channel: {message_bits: 32, bandwidth_bps: 32.0, bucket_capacity_bits: 32.0}}}
+  - {model: ppo_leader_gate_b10, setting: "budget=32bps,price=10",
+     options: {channel: {message_bits: 32, bandwidth_bps: 32.0, bucket_capacity_bits: 32.0}}}
 quick:                      # --quick: a reduced grid, short episodes (under a minute)
   episode_length_s: 100.0
   episodes: 2

@@ -4,7 +4,7 @@
 # a_analytic from the analytic law (speed law `residual.variant`, path law
 # `residual.path_variant`). The leaders fly the analytic law (`leader_variant`, the paper's
 # path-following law). The learner's observation is the env's, unchanged.
-# Budget: 500k follower transitions (a few minutes on the 2-core machine; not yet measured).
+# Budget: 500k follower transitions: 115 s on the 2-core machine beside two other trainings.
 env:
   kind: formation_residual
   leader_variant: paper

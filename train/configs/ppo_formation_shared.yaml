@@ -2,7 +2,8 @@
 # of every scenario (FormationSB3VecEnv: one SB3 slot per follower, 16 scenarios x 2 followers);
 # the leaders fly the analytic law. The lane offsets (d, l0) are in each follower's observation,
 # so the shared policy knows which slot it keeps.
-# Budget: 1M follower transitions (500k scenario steps), roughly 4-6 min on the 2-core machine.
+# Budget: 6M follower transitions (3M scenario steps): 1170-1192 s on the 2-core machine with
+# three other trainings beside it (5.1k steps/s); 9.3k steps/s with one beside it (about 11 min).
 env:
   kind: formation_shared
   leader_variant: paper       # the leader's law is the same in both variants

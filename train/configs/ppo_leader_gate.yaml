@@ -1,9 +1,10 @@
 # PPO on the leader's transmit gate (env kind leader_gate, agents/learned_gate.py): every vehicle
 # flies the analytic law (feed-forward speed law), only the leader's decision to broadcast s_1
-# is learned, against the followers' |Delta s| and the bits it puts on the channel. The first
+# is learned, against the followers' error in s_1 and the bits it puts on the channel. The first
 # message and a heartbeat every 5 s (the followers take over after 10 s of silence) are sent
 # whatever the gate says. The budget is the benchmark's formation_budget_32bps: one float32 a
 # second at most (bucket of one message).
+# Budget: 400k gate decisions: 146-236 s on the 2-core machine beside two other trainings.
 # Keys: train/config.py; env options: auv_envs/tasks/options.py. Units SI.
 env:
   kind: leader_gate
@@ -12,9 +13,10 @@ env:
                               # part of |Delta s| the gate controls; with |Delta s| itself PPO
                               # sent every message the budget allowed, see agents/learned_gate.py)
     formation_weight: 10.0    # per m of that error: 0.1 m costs 1 per step
-    bits_weight: 0.3          # times the share of the 32 bit/s budget a step uses: a 32-bit
-                              # message costs 0.3 * 32 / (32 * 0.1) = 3, as much as a 0.3 m
-                              # error for one step (the Pareto sweep varies it)
+    bits_weight: 1.0          # times the share of the 32 bit/s budget a step uses: a 32-bit
+                              # message costs 1.0 * 32 / (32 * 0.1) = 10, as much as a 1 m
+                              # error for one step (the shipped gates: 1 and 10; at 0.3 the
+                              # gate sends every message the budget allows)
     max_interval_s: 5.0
     variant: feedforward
   options:

@@ -1,6 +1,7 @@
 # PPO on auv_envs/PipelineFollowing-v0: one AUV follows a pipeline 5 m above it at 1 m/s.
 # Keys: train/config.py; env options: auv_envs/tasks/options.py. Units SI.
-# Budget: 3.5M transitions, about 4.5 min on the 2-core CPU machine (13k steps/s measured).
+# Budget: 3M transitions: 267-297 s on the 2-core CPU machine with another training beside it
+# (11.3k steps/s), 517 s with three beside it; best model at 2.75-3M steps (3 seeds).
 env:
   kind: pipeline
   options:

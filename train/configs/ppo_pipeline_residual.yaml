@@ -3,7 +3,8 @@
 # law with the current-aware path-following (integral current estimate, crab angle), so PPO only
 # learns a bounded correction of it. The learner's observation is the env's, unchanged.
 # Keys: train/config.py; env options: auv_envs/tasks/options.py. Units SI.
-# Budget: 1M transitions (a few minutes on the 2-core CPU machine; not yet measured).
+# Budget: 1M transitions: 276 s on the 2-core CPU machine beside two other trainings (3.6k
+# steps/s: the analytic part runs in Python every step).
 env:
   kind: pipeline_residual
   options:

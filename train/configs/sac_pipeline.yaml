@@ -1,6 +1,7 @@
 # SAC on auv_envs/PipelineFollowing-v0 (same task as ppo_pipeline.yaml). Off-policy: fewer
 # transitions than PPO but one gradient step per 8 of them, which dominates on a CPU.
-# Budget: 200k transitions, roughly 4-6 min on the 2-core CPU machine.
+# Budget: 200k transitions: 395 s on the 2-core CPU machine beside two other trainings (506
+# steps/s). Not enough: mean |y_e| 16 m and 38 % of the test episodes lost (docs/learning.md).
 env:
   kind: pipeline
   options:

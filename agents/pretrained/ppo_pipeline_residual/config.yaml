@@ -1,0 +1,60 @@
+env:
+  kind: pipeline_residual
+  options:
+    fine_error_scale_m: 0.5
+    residual:
+      scale: 0.2
+      variant: feedforward
+      path_variant: current_aware
+    pipeline: random
+    episode_length_s: 200.0
+    randomize_start: true
+    reward_weights:
+      progress: 0.25
+      speed: 2.0
+    current:
+      mean_speed_mps: 0.15
+      speed_std_mps: 0.1
+      max_speed_mps: 0.4
+      direction_std_rad: 2.0
+      time_constant_s: 60.0
+algo:
+  name: PPO
+  policy: MlpPolicy
+  hyperparameters:
+    n_steps: 256
+    batch_size: 1024
+    n_epochs: 10
+    learning_rate: 0.0001
+    gamma: 0.99
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+  policy_kwargs:
+    net_arch:
+      pi:
+      - 64
+      - 64
+      vf:
+      - 64
+      - 64
+    activation_fn: tanh
+    log_std_init: -1.5
+total_timesteps: 1000000
+num_envs: 32
+seed: 1
+device: cpu
+verbose: 0
+normalize_reward: true
+normalize_observation: false
+torch_threads: 1
+checkpoint_every_steps: 250000
+tensorboard: true
+eval:
+  episodes: 16
+  every_steps: 250000
+  seed: 10000
+  options: {}
+  select: mean_abs_y_e_m
+  test_seed: 50000
+  test_episodes: 16
