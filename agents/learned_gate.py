@@ -62,6 +62,7 @@ from auv_envs.core.validation import check_choice, check_range, coerce_fields
 
 __all__ = [
     "GATE_FEATURES",
+    "check_gate_env",
     "GateSpec",
     "LearnedGateCore",
     "LearnedGatePolicy",
@@ -99,7 +100,7 @@ class GateSpec:
     """
 
     formation_weight: float = 10.0
-    bits_weight: float = 0.1
+    bits_weight: float = 1.0
     max_interval_s: float | None = 5.0
     variant: str = "feedforward"
     objective: str = "information"
@@ -119,6 +120,20 @@ class GateSpec:
         if unknown:
             raise ValueError(f"unknown env.gate keys {unknown}; accepted: {sorted(known)}")
         return cls(**raw)
+
+
+def check_gate_env(env) -> None:
+    """A learned gate flies a whole formation (it decides for whichever vehicle leads):
+    ``ValueError`` for a single-AUV env or a one-learner ``FormationFollower`` env."""
+    from agents.trained import _task_of
+    from auv_envs.tasks import FormationTask
+
+    if not isinstance(_task_of(env), FormationTask):
+        raise ValueError(
+            "a leader_gate model decides the leader's broadcasts of a whole formation: use it "
+            "on formation_v0 (parallel or AEC), a FormationVectorEnv or a batched FormationTask, "
+            f"not {type(getattr(env, 'unwrapped', env)).__name__}"
+        )
 
 
 def gate_cost(config: Mapping[str, Any], metrics: Mapping[str, Any]) -> float:
@@ -199,6 +214,7 @@ class LearnedGatePolicy(EventTriggerPolicy):
     def __init__(self, model, env, config: Mapping[str, Any], obs_normalizer: Any = None):
         from agents.trained import obs_normalizer_for
 
+        check_gate_env(env)
         env_cfg = config.get("env") or {}
         spec = GateSpec.from_mapping(env_cfg.get("gate"))
         super().__init__(env, variant=spec.variant, max_interval_s=spec.max_interval_s)

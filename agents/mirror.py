@@ -1,19 +1,25 @@
 """Lane mirroring for a policy shared by followers on both sides of the leader.
 
-A follower on the left lane (lateral offset ``d > 0``) faces the mirror image of the problem of a
-follower on the right lane (``d < 0``): reflect the world in the pipeline's vertical plane and
-left becomes right, every lateral quantity and every turn changes sign, the along-track ones stay.
-With ``env.mirror_lanes: true`` (env kind ``formation_shared``) the shared network sees every
-follower with ``d > 0`` reflected, and its lateral commands are reflected back, so one network
-learns one lane problem instead of two (measured in ``docs/learning.md``).
+Reflect the whole world in the vertical x-z plane (``y -> -y``): the pipeline becomes its mirror
+image, a follower on the left lane (lateral offset ``d > 0``) becomes a follower on the right lane
+of the mirrored pipeline, and the dynamics, the controller and the channel are unchanged (a
+reflection is a symmetry of the kinematic and the dynamic models, of the Frenet frame and of the
+currents, which are reflected with the world). In the observation and the action this is a
+change of sign of every lateral quantity, turn and heading sine; the along-track quantities,
+speeds along the body, depths and arc lengths stay. With ``env.mirror_lanes: true`` (env kind
+``formation_shared``) the shared network sees every follower with ``d > 0`` in the mirrored world
+and its lateral commands are reflected back: it learns the right lane of the mission and of its
+mirror image instead of two lane problems. Without it two seeds of three learned one lane only
+(``docs/learning.md``).
 
 Reflected observation components (sign flipped): ``y_e``, ``sin_psi_e``, ``psi_e``, ``v``,
-``r``, ``curvature`` and every ``curvature_ahead_*``, ``sin_psi``, ``lane_d``, ``y_e_fine``,
-``psi_e_fine``; all others unchanged (their bounds are symmetric, so a reflected observation is
-in the space). Reflected action components: ``yaw_rate_rad_s`` (kinematic), ``tau_v_N`` and
-``tau_r_N_m`` (dynamic); the speed, surge force, gate and message are unchanged. The
-reflection is its own inverse; ``tests/test_mirror.py`` checks that it is a symmetry of the
-dynamics and of the analytic law (two mirror-image followers see and do the same).
+``r``, ``curvature`` and every ``curvature_ahead_*``, ``sin_psi`` (the heading psi -> -psi, so
+its cosine stays), ``lane_d``, ``y_e_fine``, ``psi_e_fine``; all others unchanged (their bounds
+are symmetric, so a reflected observation is in the space). Reflected action components:
+``yaw_rate_rad_s`` (kinematic), ``tau_v_N`` and ``tau_r_N_m`` (dynamic); the speed, surge
+force, gate and message are unchanged. The reflection is its own inverse;
+``tests/test_mirror.py`` checks that it is a symmetry of the dynamics and of the analytic law
+(two mirror-image followers see and do the same, kinematic and dynamic models).
 """
 
 from __future__ import annotations

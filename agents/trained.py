@@ -412,7 +412,7 @@ class TrainedPolicy:
             obs_space,
             act_space,
             names,
-            hint,
+            hint=hint,
         )
         if not (
             np.all(np.asarray(act_space.low) == -1) and np.all(np.asarray(act_space.high) == 1)

@@ -291,3 +291,19 @@ def test_seed_groups_summarise_runs_named_by_seed():
     assert (g["mean_abs_y_e_m_min"], g["mean_abs_y_e_m_max"]) == (1.0, 3.0)
     table = benchmark.seed_table(groups)
     assert "| a | ppo | 3 |" in table and "2 +- 0.816 [1, 3]" in table
+
+
+def test_a_collision_counts_as_a_failed_episode():
+    """lost_frac counts every failure that ends an episode: lost, grounded or collided."""
+    from agents import AnalyticPolicy
+    from train.envs import make_eval_task
+    from train.evaluation import episode_metrics, run_episodes
+
+    start = {"positions_m": [[20.0, 0.0, 5.0], [20.0, 1.0, 5.0], [13.0, 7.0, 5.0]],
+             "headings_rad": 0.0, "speed_mps": 0.5}  # fmt: skip
+    options = {"pipeline": "straight", "start": start, "randomize_start": False,
+               "episode_length_s": 20.0}  # fmt: skip
+    task = make_eval_task("formation", 1, options)
+    ro = run_episodes(task, AnalyticPolicy(task), np.array([0]))
+    assert ro.lengths[0] < 200  # ended by the collision, not the time limit
+    assert episode_metrics(ro, np.arange(1, 3))["lost_frac"] == 1.0

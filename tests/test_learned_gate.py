@@ -139,3 +139,22 @@ def test_wrong_model_is_refused():
     task = make_eval_task("leader_gate", 1, SHORT)
     with pytest.raises(ValueError, match="Discrete"):
         LearnedGatePolicy(model, task, _config())
+
+
+def test_gate_model_refuses_envs_without_a_whole_formation():
+    import gymnasium as gym
+
+    import auv_envs  # noqa: F401
+
+    for env_id in ("auv_envs/PipelineFollowing-v0", "auv_envs/FormationFollower-v0"):
+        with pytest.raises(ValueError, match="whole formation"):
+            LearnedGatePolicy(ConstantModel(0), gym.make(env_id), _config())
+
+
+def test_heartbeat_beyond_the_takeover_timeout_is_refused_in_the_config():
+    from train.config import resolve_config
+
+    raw = {"env": {"kind": "leader_gate", "gate": {"max_interval_s": 50.0}, "options": {}},
+           "algo": {"name": "PPO"}}  # fmt: skip
+    with pytest.raises(ValueError, match="env.gate.max_interval_s"):
+        resolve_config(raw)

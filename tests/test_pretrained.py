@@ -92,7 +92,20 @@ def test_ship_writes_the_layout(tmp_path):
     assert again["mean_abs_y_e_m"] == pytest.approx(saved["metrics"]["mean_abs_y_e_m"], rel=1e-9)
     with pytest.raises(ValueError, match="exists"):
         ship_mod.ship(run, "tiny_ppo", episodes=2, dest=dest)
-    with pytest.raises(ValueError, match="--name"):
-        ship_mod.ship(run, "bad name!", episodes=2, dest=dest)
+    for bad in ("bad name!", ".", "..", ".hidden"):
+        with pytest.raises(ValueError, match="--name"):
+            ship_mod.ship(run, bad, episodes=2, dest=dest, overwrite=True)
+    assert (dest / "tiny_ppo" / "model.zip").is_file()  # nothing above or beside it was touched
+    (dest / "stray").mkdir()
+    with pytest.raises(ValueError, match="no model.zip"):
+        ship_mod.ship(run, "stray", episodes=2, dest=dest, overwrite=True)
+    # an empty registry file is an empty registry; a broken one stops before anything is written
+    (dest / "registry.yaml").write_text("")
+    ship_mod.ship(run, "again", episodes=1, dest=dest)
+    assert set(yaml.safe_load((dest / "registry.yaml").read_text())) == {"again"}
+    (dest / "registry.yaml").write_text("- a list\n")
+    with pytest.raises(ValueError, match="registry"):
+        ship_mod.ship(run, "third", episodes=1, dest=dest)
+    assert not (dest / "third").exists()
     with pytest.raises(FileNotFoundError, match="missing"):
         ship_mod.ship(Path(tmp_path / "nothing"), "x", dest=dest)

@@ -345,6 +345,15 @@ def test_mirror_lanes_model_acts_through_the_reflection(runs):
         resolve_config({**tiny_config("pipeline", mirror_lanes=True)})
 
 
+def test_select_metric_must_exist_for_the_kind():
+    with pytest.raises(ValueError, match="eval.select"):
+        resolve_config({**tiny_config("pipeline"), "eval": {"select": "mean_abs_delta_s_m"}})
+    with pytest.raises(ValueError, match="eval.select"):
+        resolve_config({**tiny_config("formation_shared"), "eval": {"select": "gate_cost"}})
+    cfg = resolve_config({**tiny_config("formation_shared"), "eval": {"select": "mean_return"}})
+    assert cfg["eval"]["select"] == "mean_return"
+
+
 def test_a_model_that_loses_vehicles_is_never_the_best():
     from train.callbacks import PeriodicEvalCallback
 

@@ -143,6 +143,17 @@ SELECT_METRICS = (
 )
 
 
+def select_metrics(kind: str) -> tuple[str, ...]:
+    """The metrics a run of ``kind`` may select its best model by (those defined for it: no
+    formation error on one AUV, the gate cost for gates only)."""
+    if kind == "leader_gate":
+        return ("gate_cost", "mean_abs_delta_s_m", "mean_return")
+    formation = ("mean_abs_delta_s_m", "slot_distance_rms_m")
+    if RESIDUAL_BASE.get(kind, kind) == "pipeline":
+        return tuple(m for m in SELECT_METRICS if m not in formation and m != "gate_cost")
+    return tuple(m for m in SELECT_METRICS if m != "gate_cost")
+
+
 def default_select_metric(kind: str) -> str:
     """The metric that picks a run's best model when ``eval.select`` is ``auto``."""
     if kind == "leader_gate":
@@ -317,7 +328,15 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
         from agents.learned_gate import GateSpec
 
         env["gate"] = as_mapping("env.gate", env.get("gate"))
-        GateSpec.from_mapping(env["gate"])
+        spec = GateSpec.from_mapping(env["gate"])
+        timeout = float(check_env_options(kind, env["options"]).leader_timeout_s)
+        hb = spec.max_interval_s
+        if hb is not None and not 0.0 < hb < timeout:
+            raise ValueError(
+                f"env.gate.max_interval_s must be in (0, {timeout}) s, below the env's "
+                f"leader_timeout_s (without a message for that long the followers take over), "
+                f"got {hb!r}"
+            )
     elif "gate" in env:
         raise ValueError("env.gate applies to env.kind leader_gate only")
     if "mirror_lanes" in env:
@@ -364,11 +383,12 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
     ev["test_episodes"] = check_min_int("eval.test_episodes", ev["test_episodes"], 1)
     if ev["select"] == "auto":
         ev["select"] = default_select_metric(kind)
-    if ev["select"] not in SELECT_METRICS or (
-        (ev["select"] == "gate_cost") != (kind == "leader_gate")
-    ):
-        ok = ["gate_cost"] if kind == "leader_gate" else list(SELECT_METRICS[:-1])
-        raise ValueError(f"eval.select must be 'auto' or one of {ok}, got {ev['select']!r}")
+    ok = select_metrics(kind)
+    if ev["select"] not in ok:
+        raise ValueError(
+            f"eval.select must be 'auto' or one of {list(ok)} for env.kind {kind!r}, "
+            f"got {ev['select']!r}"
+        )
     if "residual" in ev["options"]:
         raise ValueError(
             "eval.options.residual: the residual composition is part of the trained policy; "

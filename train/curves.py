@@ -48,7 +48,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--runs", type=Path, nargs="+", required=True, help="train_sb3 run folders")
     p.add_argument("--out", type=Path, required=True, help="the PNG to write (and <out>.csv)")
     p.add_argument("--metric", default=None,
-                   help="eval_log.csv column (default: the runs' eval.select)")  # fmt: skip
+                   help="eval_log.csv column; None: the runs' eval.select")  # fmt: skip
     p.add_argument("--title", default="", help="plot title (default: algo and env kind)")
     return p.parse_args(argv)
 
@@ -79,12 +79,19 @@ def seed_curves(runs: list[Path], metric: str | None = None) -> dict[str, Any]:
     kinds = {c["env"]["kind"] for c in cfgs}
     if len(kinds) != 1:
         raise ValueError(f"--runs mix env kinds {sorted(kinds)}: one curve is one setting")
+    selects = {c["eval"]["select"] for c in cfgs}
+    if metric is None and len(selects) != 1:
+        raise ValueError(f"--runs select their best models by different metrics {sorted(selects)}: "
+                         "give --metric")  # fmt: skip
     metric = metric or cfgs[0]["eval"]["select"]
     logs = []
     for r in runs:
-        log = read_csv(Path(r) / "eval_log.csv")
+        path = Path(r) / "eval_log.csv"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path} is missing: the run has no periodic evaluations")
+        log = read_csv(path)
         if not log or metric not in log:
-            raise ValueError(f"{r}/eval_log.csv has no column {metric!r} (or no rows)")
+            raise ValueError(f"{path} has no column {metric!r} (or no rows)")
         logs.append(log)
     common = sorted(set.intersection(*(set(log["timesteps"].tolist()) for log in logs)))
     if not common:
@@ -133,9 +140,10 @@ def plot(curves: dict[str, Any], path: Path, title: str = "") -> None:
     ax.fill_between(steps, y.min(axis=0), y.max(axis=0), color="#1f77b4", alpha=0.15,
                     label="min-max over seeds")  # fmt: skip
     ax.plot(steps, y.mean(axis=0), color="#1f77b4", lw=2.2, label="mean over seeds")
-    for b in curves["best"]:
-        if b is not None:
-            ax.plot([b["timesteps"]], [b["value"]], "*", ms=11, color="#ff7f0e")
+    for b, log in zip(curves["best"], curves["logs"], strict=True):
+        at = log["timesteps"] == b["timesteps"] if b is not None else np.zeros(0, bool)
+        if at.any():  # the plotted metric of the best model's evaluation
+            ax.plot([b["timesteps"]], [log[metric][at][0]], "*", ms=11, color="#ff7f0e")
     ax.plot([], [], "*", ms=11, color="#ff7f0e", label="best model (kept)")
     styles = ["--", ":", "-."]
     same: dict[float, list[str]] = {}  # references with equal values share one line

@@ -24,7 +24,9 @@ returns per-step records. :func:`episode_metrics` turns them into the numbers re
   ``bits_sent`` info summed over the episode's steps) divided by the episode's duration,
   averaged over the *senders* (the vehicles that sent at least once in that episode; 0 when
   none did), then over episodes; NaN for a task without an acoustic channel (one AUV);
-* ``lost_frac``: share of episodes terminated because a vehicle was lost;
+* ``lost_frac``: share of episodes that ended in a failure: a vehicle lost (farther than
+  ``lost_distance_m`` from its target), grounded or in a collision (the env's ``failure``
+  term; the episode's end, before its time limit, and the vehicles' fate);
 * ``coverage_all`` / ``coverage_longest_gap_m``: the inspection coverage at the episode's end
   (:mod:`auv_envs.tasks.coverage`: share of the inspected pipeline imaged by every camera, longest
   stretch no camera imaged), averaged over episodes;
@@ -128,7 +130,9 @@ def run_episodes(task, policy, seeds) -> Rollout:
             for k, v in coverage.items():
                 v[done] = infos["coverage"][k][done]
         lengths[done] = t + 1
-        lost |= done & np.asarray(infos["lost"]).any(axis=1)
+        failed = np.asarray(infos["lost"]) | np.asarray(infos.get("grounded", False))
+        failed = failed | np.asarray(infos.get("collision", False))
+        lost |= done & failed.any(axis=1)
         live &= ~done
         if not live.any():
             break

@@ -1,4 +1,4 @@
-"""Ship a trained run as a pretrained model: ``agents/pretrained/NAME/``, loadable by name.
+"""Ship a trained run as a pretrained model: agents/pretrained/NAME/, loadable by name.
 
 ``python -m train.ship --run runs/ppo_pipeline_s1 --name ppo_pipeline [--which best]
 [--description TEXT] [--episodes 4]`` copies into ``agents/pretrained/NAME/`` (layout:
@@ -51,7 +51,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--name", required=True, help="shipped name (letters, digits, _ . -)")
     p.add_argument("--which", choices=("best", "last"), default="best",
                    help="the best model on the validation episodes, or the final one")  # fmt: skip
-    p.add_argument("--description", default="", help="one line for registry.yaml")
+    p.add_argument("--description", default=None,
+                   help="one line for registry.yaml (default: algorithm and env kind)")  # fmt: skip
     p.add_argument("--episodes", type=int, default=4,
                    help="test episodes of the shipped evaluation (evaluation.json)")  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="replace a shipped NAME")
@@ -84,15 +85,33 @@ def evaluate_shipped(folder: Path, episodes: int | None = None) -> dict[str, Any
     return add_gate_cost(cfg, episode_metrics(ro, _return_agents(env["kind"], task)))
 
 
-def ship(run: Path, name: str, which: str = "best", description: str = "", episodes: int = 4,
+def _read_registry(path: Path) -> dict[str, Any]:
+    """The registry's entries (an absent or empty file: none); ``ValueError`` if it is not a
+    mapping."""
+    if not path.is_file():
+        return {}
+    import yaml
+
+    data = yaml.safe_load(path.read_text())
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} must map model names to entries, got {type(data).__name__}")
+    return data
+
+
+def ship(run: Path, name: str, which: str = "best", description: str | None = None,
+         episodes: int = 4,
          overwrite: bool = False, dest: Path | None = None) -> Path:  # fmt: skip
     """Copy the run into ``dest/NAME`` and register it (module docstring); returns the folder."""
     from agents.trained import _NAME, PRETRAINED_DIR
 
     run = Path(run)
     dest = Path(dest) if dest is not None else PRETRAINED_DIR
-    if not _NAME.fullmatch(name):
-        raise ValueError(f"--name must be letters, digits, '_', '.', '-', got {name!r}")
+    if not _NAME.fullmatch(name) or name.startswith("."):
+        raise ValueError(
+            f"--name must be letters, digits, '_', '.', '-' and not start with '.', got {name!r}"
+        )
     src = run / ("best_model.zip" if which == "best" else "model.zip")
     for need in (src, run / "config.yaml", run / "eval.json"):
         if not need.is_file():
@@ -106,7 +125,13 @@ def ship(run: Path, name: str, which: str = "best", description: str = "", episo
     folder = dest / name
     if folder.exists() and not overwrite:
         raise ValueError(f"{folder} exists: --overwrite replaces it")
+    registry_path = dest / "registry.yaml"
+    registry = _read_registry(registry_path)  # before anything is written
     if folder.exists():
+        if not (folder / "model.zip").is_file():
+            raise ValueError(
+                f"{folder} exists and is not a shipped model (no model.zip): not replaced"
+            )
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
     shutil.copyfile(src, folder / "model.zip")
@@ -127,8 +152,6 @@ def ship(run: Path, name: str, which: str = "best", description: str = "", episo
         "versions": package_versions("stable_baselines3", "torch"),
     }
     (folder / "evaluation.json").write_text(json.dumps(json_safe(evaluation), indent=2))
-    registry_path = dest / "registry.yaml"
-    registry = (load_yaml(registry_path) if registry_path.is_file() else {}) or {}
     best = json.loads((run / "best.json").read_text()) if (run / "best.json").is_file() else {}
     steps = best.get("timesteps") if which == "best" else None
     if steps is None:
@@ -158,7 +181,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     folder = ship(args.run, args.name, args.which, args.description, args.episodes,
                   args.overwrite, args.dest)  # fmt: skip
-    print(f"shipped {args.run} as {folder} (TrainedPolicy.load({args.name!r}, env))")
+    how = args.name if args.dest is None else str(folder)
+    print(f"shipped {args.run} as {folder} (TrainedPolicy.load({how!r}, env))")
     return 0
 
 

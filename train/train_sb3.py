@@ -476,6 +476,8 @@ def train(plan: Plan) -> dict[str, Any]:
     _save_obs_stats(model, out / "vecnormalize.pkl")
     if periodic.last_eval_steps != int(model.num_timesteps):
         periodic.evaluate_now()  # the final model competes for best too
+    if not (out / "best_model.zip").is_file():  # no finite value of the metric: keep the last
+        _save_best(out, model, periodic.rows[-1] if periodic.rows else {}, ev["select"])
     model.logger.close()
     venv.close()
     t1 = time.perf_counter()
@@ -540,8 +542,8 @@ def _save_best(out: Path, model, metrics: dict[str, Any], select: str) -> None:
     metrics) and, with observation normalisation, its statistics (``best_vecnormalize.pkl``)."""
     model.save(out / "best_model.zip")
     _save_obs_stats(model, out / "best_vecnormalize.pkl")
-    best = {"timesteps": int(model.num_timesteps), "select": select, "value": metrics[select],
-            "validation": metrics}  # fmt: skip
+    best = {"timesteps": int(model.num_timesteps), "select": select,
+            "value": metrics.get(select), "validation": metrics}  # fmt: skip
     (out / "best.json").write_text(json.dumps(json_safe(best), indent=2))
 
 

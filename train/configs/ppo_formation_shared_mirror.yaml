@@ -18,7 +18,8 @@ env:
                               # to the observation: centimetre errors become visible (without
                               # them PPO stalled at 3-4x the analytic law's steady error)
     pipeline: paper
-    episode_length_s: 120.0
+    episode_length_s: 300.0   # the whole paper mission: with 120 s episodes the followers never
+                              # saw the pipeline beyond its first 120 m and drifted off it there
     position_noise_m: 5.0
     heading_noise_rad: 0.5
     speed_noise_mps: 0.1
