@@ -101,8 +101,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--config", type=Path, default=None,
-                   help="YAML training config (default: train/configs/ppo_pipeline.yaml; "
-                        "with --resume: the one saved in --out)")  # fmt: skip
+                   help="YAML training config; None: train/configs/ppo_pipeline.yaml, or with "
+                        "--resume the one saved in --out")  # fmt: skip
     p.add_argument("--out", type=Path, required=True,
                    help="output directory (created once the config is valid)")  # fmt: skip
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",

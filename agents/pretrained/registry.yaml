@@ -20,20 +20,20 @@ ppo_formation_residual:
     mean_return: -2661.1362278488173
     lost_frac: 0.0
 ppo_formation_shared:
-  description: PPO, one network for both followers with lane mirroring, the leader
-    analytic (seed 1 of 3, best validation model)
+  description: PPO, one network for both followers with lane mirroring on 300 s missions,
+    the leader analytic (seed 2 of 3, best validation model)
   kind: formation_shared
   algo: PPO
-  seed: 1
-  timesteps: 6000000
+  seed: 2
+  timesteps: 6004736
   model: best
   test_episodes: 4
   test:
-    mean_abs_y_e_m: 0.39345589359005806
-    steady_abs_y_e_m: 0.06491011014524184
-    mean_abs_delta_s_m: 1.0220985886127774
-    bits_per_s: 319.16666666666663
-    mean_return: -2233.1134737428197
+    mean_abs_y_e_m: 0.4963294461185074
+    steady_abs_y_e_m: 0.09987371567463915
+    mean_abs_delta_s_m: 0.5265214315672476
+    bits_per_s: 154.55555555555554
+    mean_return: -4145.213552723144
     lost_frac: 0.0
 ppo_leader_gate:
   description: PPO transmit gate of the leader under a 32 bit/s budget at a price

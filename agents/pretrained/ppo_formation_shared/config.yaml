@@ -5,7 +5,7 @@ env:
   options:
     fine_error_scale_m: 0.5
     pipeline: paper
-    episode_length_s: 120.0
+    episode_length_s: 300.0
     position_noise_m: 5.0
     heading_noise_rad: 0.5
     speed_noise_mps: 0.1
@@ -33,7 +33,7 @@ algo:
     log_std_init: -1.0
 total_timesteps: 6000000
 num_envs: 16
-seed: 1
+seed: 2
 device: cpu
 verbose: 0
 normalize_reward: true
