@@ -57,19 +57,10 @@ def _reference(run: Path, cfg: dict[str, Any], metric: str) -> dict[str, float]:
     """The analytic policies' ``metric`` on the run's validation episodes."""
     result = json.loads((run / "eval.json").read_text()) if (run / "eval.json").is_file() else {}
     ref = result.get("validation_reference")
-    if ref is None:
-        from train.envs import make_eval_task
-        from train.evaluation import episode_metrics, run_episodes
-        from train.train_sb3 import _return_agents, add_gate_cost, reference_policies
+    if ref is None:  # a run from before eval.json kept it: evaluate the analytic law here
+        from train.train_sb3 import reference_metrics
 
-        env, ev = cfg["env"], cfg["eval"]
-        task = make_eval_task(env["kind"], ev["episodes"], {**env["options"], **ev["options"]})
-        seeds = ev["seed"] + np.arange(ev["episodes"])
-        ref = {
-            name: add_gate_cost(cfg, episode_metrics(run_episodes(task, pol, seeds),
-                                                     _return_agents(env["kind"], task)))
-            for name, pol in reference_policies(env["kind"], task).items()
-        }  # fmt: skip
+        ref = reference_metrics(cfg)
     return {name: float(m[metric]) for name, m in ref.items() if m.get(metric) is not None}
 
 

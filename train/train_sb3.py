@@ -168,6 +168,20 @@ def reference_policies(kind: str, task) -> dict[str, Any]:
     return refs
 
 
+def reference_metrics(cfg: dict[str, Any], task=None) -> dict[str, dict[str, Any]]:
+    """The analytic policies' metrics (:func:`reference_policies`) on the config's validation
+    episodes (``eval.seed + i``, one per sub-env of ``task``, built when None)."""
+    kind, ev = cfg["env"]["kind"], cfg["eval"]
+    if task is None:
+        task = make_eval_task(kind, ev["episodes"], {**cfg["env"]["options"], **ev["options"]})
+    seeds = ev["seed"] + np.arange(task.num_envs)
+    agents = _return_agents(kind, task)
+    return {
+        name: add_gate_cost(cfg, episode_metrics(run_episodes(task, pol, seeds), agents))
+        for name, pol in reference_policies(kind, task).items()
+    }
+
+
 def trained_policy(cfg: dict[str, Any], model, task, obs_normalizer=None):
     """The policy of a model of this config on ``task`` (a learned gate flies the analytic law
     with the model's transmit decisions); ``obs_normalizer``: the observation statistics of a
@@ -505,16 +519,7 @@ def train(plan: Plan) -> dict[str, Any]:
             extra={"trained_best": (best_model, best_obs)},
         ),
         # the analytic law on the validation episodes: the reference of eval_log.csv's curve
-        "validation_reference": {
-            name: add_gate_cost(
-                cfg,
-                episode_metrics(
-                    run_episodes(eval_task, pol, ev["seed"] + np.arange(ev["episodes"])),
-                    _return_agents(env["kind"], eval_task),
-                ),
-            )
-            for name, pol in reference_policies(env["kind"], eval_task).items()
-        },
+        "validation_reference": reference_metrics(cfg, eval_task),
     }
     result["training"] = {
         "wall_time_s": wall,

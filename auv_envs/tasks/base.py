@@ -97,6 +97,26 @@ def take_rows(infos: dict, rows: np.ndarray) -> dict:
     return {k: take_rows(v, rows) if isinstance(v, dict) else v[rows] for k, v in infos.items()}
 
 
+def _info_dict(o, distance, bits, delta_s, slot_dist, lost, safety, extra, rewards, terms) -> dict:
+    """The batched infos of a step (module docstring), one layout for both reward paths."""
+    return {
+        "cross_track_error": o.y_e,
+        "along_track_error": o.s_e,
+        "heading_error": o.psi_e,
+        "depth_error": o.depth_error,
+        "speed": o.v_t,
+        "distance_to_target": distance,
+        "bits_sent": bits,
+        "formation_error": delta_s,
+        "slot_distance": slot_dist,
+        "lost": lost,
+        **safety,
+        **extra,
+        "reward": rewards,
+        "reward_terms": terms,
+    }
+
+
 class BaseTask:
     """Common part of the tasks (see the module docstring); subclasses set the specifics."""
 
@@ -402,22 +422,8 @@ class BaseTask:
         if V > 1:
             safety["min_separation_m"] = fout[1]
         safety["collision"] = bout[1]
-        infos = {
-            "cross_track_error": o.y_e,
-            "along_track_error": o.s_e,
-            "heading_error": o.psi_e,
-            "depth_error": o.depth_error,
-            "speed": o.v_t,
-            "distance_to_target": fout[2],
-            "bits_sent": bits,
-            "formation_error": delta_s,
-            "slot_distance": slot_dist,
-            "lost": lost,
-            **safety,
-            **self._extra_infos(rows),
-            "reward": rewards,
-            "reward_terms": terms,
-        }
+        infos = _info_dict(o, fout[2], bits, delta_s, slot_dist, lost, safety,
+                           self._extra_infos(rows), rewards, terms)  # fmt: skip
         if rows is None:
             self.last_delta_s, self.last_slot_xyz = delta_s, slot_xyz
             self.last_terms = stacked
@@ -472,22 +478,8 @@ class BaseTask:
             terms["separation"] = -np.clip(closeness, 0.0, 1.0)
         stacked = np.stack([terms[n] for n in self.term_names], axis=-1)
         rewards = stacked @ self.weights
-        infos = {
-            "cross_track_error": o.y_e,
-            "along_track_error": o.s_e,
-            "heading_error": o.psi_e,
-            "depth_error": o.depth_error,
-            "speed": o.v_t,
-            "distance_to_target": distance,
-            "bits_sent": bits,
-            "formation_error": delta_s,
-            "slot_distance": slot_dist,
-            "lost": lost,
-            **safety,
-            **self._extra_infos(),
-            "reward": rewards,
-            "reward_terms": terms,
-        }
+        infos = _info_dict(o, distance, bits, delta_s, slot_dist, lost, safety,
+                           self._extra_infos(), rewards, terms)  # fmt: skip
         self.last_terms = stacked  # (E, V, n_terms) in term_names order
         return rewards, infos
 
