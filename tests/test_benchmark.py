@@ -135,6 +135,25 @@ def test_quick_benchmark_fills_every_column(tmp_path):
     assert resolved["quick"]["enabled"] is True
 
 
+def test_quick_benchmark_with_the_shipped_models_fills_every_column(tmp_path):
+    """The default config's trained policies are the shipped models, by name: each flies the
+    scenarios of its env and fills every column."""
+    pytest.importorskip("stable_baselines3")
+    shipped = benchmark.resolve_config(benchmark.load_yaml(benchmark.CONFIG_DIR / "benchmark.yaml"))
+    assert shipped["runs"], "the default benchmark config lists the shipped models"
+    cfg = {**QUICK_TINY, "runs": shipped["runs"]}
+    out = tmp_path / "quick"
+    assert (
+        benchmark.main(["--config", str(write(tmp_path, cfg)), "--out", str(out), "--quick"]) == 0
+    )
+    with (out / "results.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert set(shipped["runs"]) <= {r["policy"] for r in rows}
+    for r in rows:
+        for key in benchmark.CSV_FIELDS:
+            assert r[key] != "", (r["policy"], key)
+
+
 def test_quick_combines_with_episodes_and_scenarios(tmp_path):
     cfg_path = write(tmp_path, QUICK_TINY)
     argv = ["--config", str(cfg_path), "--out", str(tmp_path / "o"), "--quick",
