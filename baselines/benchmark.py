@@ -76,6 +76,7 @@ from baselines.config_files import (
     load_yaml,
     safe_load,
     save_yaml,
+    write_rows_csv,
 )
 
 TOP_KEYS = {
@@ -407,14 +408,6 @@ def _fmt(fmt: str, v: Any) -> str:
     return fmt.format(v)
 
 
-def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(CSV_FIELDS)
-        for r in rows:
-            w.writerow([r[k] if isinstance(r[k], str) else f"{r[k]:.6g}" for k in CSV_FIELDS])
-
-
 def _md_label(label: str, bar: str = "\\|") -> str:
     """``"mean abs y_e (m)"`` -> ``"mean |y_e| (m)"`` (``bar`` escaped for markdown tables)."""
     if "abs " not in label:
@@ -654,7 +647,7 @@ def main(argv: list[str] | None = None) -> int:
     rows, rollouts, notes = run(cfg, specs)
     out.mkdir(parents=True, exist_ok=True)
     save_yaml(cfg, out / "config.yaml")
-    write_csv(rows, out / "results.csv")
+    write_rows_csv(rows, CSV_FIELDS, out / "results.csv")
     write_markdown(cfg, rows, notes, out / "results.md")
     written = ["results.csv", "results.md", "config.yaml"]
     groups = seed_groups(rows)

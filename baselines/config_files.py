@@ -1,7 +1,9 @@
-"""Reading the programs' YAML configs into validated dataclasses, and saving them with results."""
+"""Reading the programs' YAML configs into validated dataclasses, and saving them and the result
+tables (CSV) with results."""
 
 from __future__ import annotations
 
+import csv
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -85,3 +87,15 @@ def _plain(v: Any) -> Any:
     if hasattr(v, "tolist"):
         return _plain(v.tolist())
     return v
+
+
+def write_rows_csv(
+    rows: list[Mapping[str, Any]], fields: tuple[str, ...], path: str | Path
+) -> None:
+    """Result rows as CSV: the ``fields`` columns in order, strings as they are, numbers with 6
+    significant digits (``nan`` / ``inf`` as Python prints them)."""
+    with Path(path).open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(fields)
+        for r in rows:
+            w.writerow([r[k] if isinstance(r[k], str) else f"{r[k]:.6g}" for k in fields])

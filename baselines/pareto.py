@@ -35,7 +35,6 @@ written before the config, the scenarios and every model have been checked.
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import sys
 import time
@@ -53,6 +52,7 @@ from baselines.config_files import (
     check_scenario_entry,
     load_yaml,
     save_yaml,
+    write_rows_csv,
 )
 from train.evaluation import STEADY_WINDOW_S, bits_per_second
 
@@ -343,14 +343,6 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
     return np.asarray(front, dtype=np.intp)
 
 
-def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(CSV_FIELDS)
-        for r in rows:
-            w.writerow([r[k] if isinstance(r[k], str) else f"{r[k]:.6g}" for k in CSV_FIELDS])
-
-
 def markdown_table(rows: list[dict[str, Any]]) -> str:
     head = ["scenario", "policy", "setting", "bits/s", "mean \\|Delta s\\| (m)",
             "final \\|Delta s\\| (m)", "steady \\|Delta s\\| (m)"]  # fmt: skip
@@ -422,7 +414,7 @@ def main(argv: list[str] | None = None) -> int:
     save_yaml(cfg, args.out / "config.yaml")
     t0 = time.perf_counter()
     rows, notes = run(cfg)
-    write_csv(rows, args.out / "pareto.csv")
+    write_rows_csv(rows, CSV_FIELDS, args.out / "pareto.csv")
     if not args.no_plot:
         plot(rows, args.out / "pareto.png")
     print(markdown_table(rows))
