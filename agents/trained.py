@@ -61,7 +61,9 @@ __all__ = [
     "TrainedPolicy",
     "load_obs_normalizer",
     "obs_normalizer_for",
+    "obs_stats_path",
     "observation_options_of",
+    "policy_of",
     "pretrained_names",
     "resolve_run_paths",
 ]
@@ -129,7 +131,7 @@ def resolve_run_paths(path: str | Path) -> tuple[Path, Path]:
     return model, config
 
 
-def _obs_stats_path(model_path: str | Path) -> Path:
+def obs_stats_path(model_path: str | Path) -> Path:
     """Where the observation statistics of a model are saved: ``vecnormalize.pkl`` beside
     ``model.zip``, ``best_vecnormalize.pkl`` beside ``best_model.zip``."""
     p = Path(model_path)
@@ -139,13 +141,26 @@ def _obs_stats_path(model_path: str | Path) -> Path:
 def load_obs_normalizer(model_path: str | Path) -> Any | None:
     """SB3's ``VecNormalize`` statistics saved beside a model (its ``normalize_obs`` standardises
     observations as in training); None when there are none."""
-    path = _obs_stats_path(model_path)
+    path = obs_stats_path(model_path)
     if not path.is_file():
         return None
     import pickle
 
     with path.open("rb") as f:
         return pickle.load(f)
+
+
+def policy_of(model, env, config: dict[str, Any], obs_normalizer: Any = None):
+    """The policy of a trained ``model`` of training ``config`` on ``env``: a
+    :class:`TrainedPolicy`, or for a ``leader_gate`` model a
+    :class:`agents.learned_gate.LearnedGatePolicy` (the analytic law with the learned gate).
+    ``obs_normalizer``: the observation statistics of a saved model (a live one uses its
+    training env's)."""
+    if (config.get("env") or {}).get("kind") == "leader_gate":
+        from agents.learned_gate import LearnedGatePolicy
+
+        return LearnedGatePolicy(model, env, config, obs_normalizer)
+    return TrainedPolicy(model, env, config, obs_normalizer)
 
 
 def obs_normalizer_for(model, config: dict[str, Any], given: Any = None) -> Any | None:
@@ -310,11 +325,7 @@ class TrainedPolicy:
             raise ValueError(f"{config_path}: algo.name must be PPO or SAC, got {name!r}")
         model = getattr(sb3, name).load(str(model_path), device=device)
         norm = load_obs_normalizer(model_path) if config.get("normalize_observation") else None
-        if (config.get("env") or {}).get("kind") == "leader_gate":
-            from agents.learned_gate import LearnedGatePolicy
-
-            return LearnedGatePolicy(model, env, config, norm)
-        return cls(model, env, config, norm)
+        return policy_of(model, env, config, norm)
 
     def _model_agents(self, options: dict[str, Any]) -> tuple[int, ...]:
         """Indices (into the env's agents) of the agents the model drives (all: ``()`` names)."""

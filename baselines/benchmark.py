@@ -300,8 +300,7 @@ def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
         torch.set_num_threads(1)  # small nets, small batches: threads only contend (2-3x slower)
     for run in cfg["runs"]:
         from agents.rllib_policy import RLlibPolicy, is_rllib_run
-        from agents.trained import TrainedPolicy, resolve_run_paths
-        from auv_envs.tasks.options import OBSERVATION_OPTIONS
+        from agents.trained import TrainedPolicy, observation_options_of, resolve_run_paths
 
         if is_rllib_run(run):  # train.train_rllib: config.yaml (trainer: rllib) + checkpoint/
             import importlib.util
@@ -319,13 +318,12 @@ def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
         if kind not in RUN_ENV:
             raise ValueError(f"{config_path}: env.kind {kind!r} is not a trained env kind")
         name = _unique_name(model_path.parent.name or "trained", used)
-        run_opts = (run_cfg.get("env") or {}).get("options") or {}
         specs.append(
             PolicySpec(
                 name,
                 lambda task, p=model_path: TrainedPolicy.load(p, task, device=cfg["device"]),
                 RUN_ENV[kind],
-                {k: run_opts[k] for k in OBSERVATION_OPTIONS if k in run_opts},
+                observation_options_of(run_cfg),
             )
         )
     return specs

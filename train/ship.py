@@ -67,10 +67,9 @@ def evaluate_shipped(folder: Path, episodes: int | None = None) -> dict[str, Any
     ``evaluation.json``); returns its metrics (``train.evaluation.episode_metrics``)."""
     import torch
 
-    from agents.trained import TrainedPolicy  # noqa: F401  (loads leader_gate models too)
+    from agents.trained import TrainedPolicy  # loads leader_gate models too
     from train.envs import make_eval_task
-    from train.evaluation import episode_metrics, run_episodes
-    from train.train_sb3 import _return_agents, add_gate_cost
+    from train.train_sb3 import policy_metrics
 
     folder = Path(folder)
     cfg = load_yaml(folder / "config.yaml")
@@ -80,9 +79,7 @@ def evaluate_shipped(folder: Path, episodes: int | None = None) -> dict[str, Any
     torch.set_num_threads(1)
     task = make_eval_task(env["kind"], episodes, {**env["options"], **ev["options"]})
     policy = TrainedPolicy.load(folder, task)
-    seeds = int(ev["test_seed"]) + np.arange(episodes)
-    ro = run_episodes(task, policy, seeds)
-    return add_gate_cost(cfg, episode_metrics(ro, _return_agents(env["kind"], task)))
+    return policy_metrics(cfg, task, policy, int(ev["test_seed"]) + np.arange(episodes))
 
 
 def _read_registry(path: Path) -> dict[str, Any]:
@@ -104,7 +101,7 @@ def ship(run: Path, name: str, which: str = "best", description: str | None = No
          episodes: int = 4,
          overwrite: bool = False, dest: Path | None = None) -> Path:  # fmt: skip
     """Copy the run into ``dest/NAME`` and register it (module docstring); returns the folder."""
-    from agents.trained import _NAME, PRETRAINED_DIR
+    from agents.trained import _NAME, PRETRAINED_DIR, obs_stats_path
 
     run = Path(run)
     dest = Path(dest) if dest is not None else PRETRAINED_DIR
@@ -135,9 +132,9 @@ def ship(run: Path, name: str, which: str = "best", description: str | None = No
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
     shutil.copyfile(src, folder / "model.zip")
-    stats = run / ("best_vecnormalize.pkl" if which == "best" else "vecnormalize.pkl")
+    stats = obs_stats_path(src)
     if stats.is_file():  # observation statistics of a normalize_observation run
-        shutil.copyfile(stats, folder / "vecnormalize.pkl")
+        shutil.copyfile(stats, obs_stats_path(folder / "model.zip"))
     for f in ("config.yaml", "eval.json", "best.json"):
         if (run / f).is_file():
             shutil.copyfile(run / f, folder / f)

@@ -58,7 +58,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.trained import load_obs_normalizer
+from agents.trained import load_obs_normalizer, obs_stats_path, policy_of
 from baselines.cli import ArgumentParser, check_out_dir, run_main
 from baselines.config_files import load_yaml, save_yaml
 from train.config import (
@@ -168,6 +168,14 @@ def reference_policies(kind: str, task) -> dict[str, Any]:
     return refs
 
 
+def policy_metrics(cfg: dict[str, Any], task, policy, seeds) -> dict[str, Any]:
+    """The figures of merit (:func:`train.evaluation.episode_metrics`, plus ``gate_cost`` for a
+    gate) of ``policy`` on one episode per sub-env of ``task`` from ``seeds``; the returns are
+    those of the agents the config's kind learns."""
+    ro = run_episodes(task, policy, seeds)
+    return add_gate_cost(cfg, episode_metrics(ro, _return_agents(cfg["env"]["kind"], task)))
+
+
 def reference_metrics(cfg: dict[str, Any], task=None) -> dict[str, dict[str, Any]]:
     """The analytic policies' metrics (:func:`reference_policies`) on the config's validation
     episodes (``eval.seed + i``, one per sub-env of ``task``, built when None)."""
@@ -175,24 +183,10 @@ def reference_metrics(cfg: dict[str, Any], task=None) -> dict[str, dict[str, Any
     if task is None:
         task = make_eval_task(kind, ev["episodes"], {**cfg["env"]["options"], **ev["options"]})
     seeds = ev["seed"] + np.arange(task.num_envs)
-    agents = _return_agents(kind, task)
     return {
-        name: add_gate_cost(cfg, episode_metrics(run_episodes(task, pol, seeds), agents))
+        name: policy_metrics(cfg, task, pol, seeds)
         for name, pol in reference_policies(kind, task).items()
     }
-
-
-def trained_policy(cfg: dict[str, Any], model, task, obs_normalizer=None):
-    """The policy of a model of this config on ``task`` (a learned gate flies the analytic law
-    with the model's transmit decisions); ``obs_normalizer``: the observation statistics of a
-    saved model (a live one uses its training env's)."""
-    if cfg["env"]["kind"] == "leader_gate":
-        from agents.learned_gate import LearnedGatePolicy
-
-        return LearnedGatePolicy(model, task, cfg, obs_normalizer)
-    from agents.trained import TrainedPolicy
-
-    return TrainedPolicy(model, task, cfg, obs_normalizer)
 
 
 def add_gate_cost(cfg: dict[str, Any], metrics: dict[str, Any]) -> dict[str, Any]:
@@ -221,16 +215,12 @@ def evaluate_policies(
     if task is None:
         task = make_eval_task(kind, ev["episodes"], {**cfg["env"]["options"], **ev["options"]})
     seeds = (ev["seed"] if seed is None else seed) + np.arange(task.num_envs)
-    policies: dict[str, Any] = {"trained": trained_policy(cfg, model, task)}
+    policies: dict[str, Any] = {"trained": policy_of(model, task, cfg)}
     for name, (other, norm) in (extra or {}).items():
-        policies[name] = trained_policy(cfg, other, task, norm)
+        policies[name] = policy_of(other, task, cfg, norm)
     if analytic:
         policies.update(reference_policies(kind, task))
-    agents = _return_agents(kind, task)
-    return {
-        name: add_gate_cost(cfg, episode_metrics(run_episodes(task, pol, seeds), agents))
-        for name, pol in policies.items()
-    }
+    return {name: policy_metrics(cfg, task, pol, seeds) for name, pol in policies.items()}
 
 
 def _versions() -> dict[str, str]:
@@ -411,7 +401,9 @@ def _clear_run(out: Path) -> None:
     for name in ("checkpoints", "tensorboard"):
         if (out / name).is_dir():
             shutil.rmtree(out / name)
-    for name in ("best_model.zip", "best.json", "vecnormalize.pkl", "best_vecnormalize.pkl"):
+    for model in ("model.zip", "best_model.zip"):
+        obs_stats_path(out / model).unlink(missing_ok=True)
+    for name in ("best_model.zip", "best.json"):
         (out / name).unlink(missing_ok=True)
 
 
@@ -487,7 +479,7 @@ def train(plan: Plan) -> dict[str, Any]:
     wall = time.perf_counter() - t0
     checkpoints.save(model)  # the final state (replaces one saved at the same step count)
     model.save(out / "model.zip")
-    _save_obs_stats(model, out / "vecnormalize.pkl")
+    _save_obs_stats(model, obs_stats_path(out / "model.zip"))
     if periodic.last_eval_steps != int(model.num_timesteps):
         periodic.evaluate_now()  # the final model competes for best too
     if not (out / "best_model.zip").is_file():  # no finite value of the metric: keep the last
@@ -498,7 +490,7 @@ def train(plan: Plan) -> dict[str, Any]:
     steps = int(model.num_timesteps) - start
     best = _previous_best(out)
     best_model = algo_class(algo["name"]).load(str(out / "best_model.zip"), device=cfg["device"])
-    best_obs = load_obs_normalizer(out / "best_model.zip")
+    best_obs = load_obs_normalizer(out / "best_model.zip")  # None without normalisation
     test_task = make_eval_task(
         env["kind"], ev["test_episodes"], {**env["options"], **ev["options"]}
     )
@@ -546,7 +538,7 @@ def _save_best(out: Path, model, metrics: dict[str, Any], select: str) -> None:
     """Keep ``model`` as ``best_model.zip`` with ``best.json`` (its step count and validation
     metrics) and, with observation normalisation, its statistics (``best_vecnormalize.pkl``)."""
     model.save(out / "best_model.zip")
-    _save_obs_stats(model, out / "best_vecnormalize.pkl")
+    _save_obs_stats(model, obs_stats_path(out / "best_model.zip"))
     best = {"timesteps": int(model.num_timesteps), "select": select,
             "value": metrics.get(select), "validation": metrics}  # fmt: skip
     (out / "best.json").write_text(json.dumps(json_safe(best), indent=2))
