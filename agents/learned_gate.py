@@ -192,11 +192,13 @@ class LearnedGateCore(EventTriggerCore):
         self._curv_scale = float(layout.scale[self._curv_col])
 
     def trigger(self, pre: dict[str, Any]) -> np.ndarray:
-        want = np.zeros(pre["never"].shape, dtype=bool)
-        rows = np.flatnonzero(pre["leading"] & pre["allowed"] & ~self.forced(pre))
+        """The forced messages, and the network's requests at the leading rows where the
+        channel would send (the network is not asked where its answer changes nothing)."""
+        send = self.forced(pre)
+        rows = np.flatnonzero(pre["leading"] & pre["allowed"] & ~send)
         if rows.size and self.decide is not None:
-            want[rows] = self.decide(gate_features(self, pre)[rows])
-        return self.forced(pre) | want
+            send[rows] = self.decide(gate_features(self, pre)[rows])
+        return send
 
 
 class LearnedGatePolicy(EventTriggerPolicy):
