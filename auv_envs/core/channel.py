@@ -878,30 +878,43 @@ class AcousticChannel:
         self.inflight_occupied &= ~due
         self.inflight_decodable &= ~due
 
-    def _step_kernel(self, t, dt_s, positions, transmit, values, rng) -> None:
-        cfg = self.config
-        code = LOSS_MODELS.index(cfg.loss_model)
-        e, v = self.num_envs, self.n_vehicles
-        # draws are (E, S, R, n): n = 1 for bernoulli / snr, 2 for gilbert_elliott
-        if code == 0:
-            draws = np.empty((0, 0, 0, 1))
-        elif cfg.loss_model == "gilbert_elliott":
-            draws = rng.random((e, v, v, 2))
-        else:
-            draws = rng.random((e, v, v)).reshape(e, v, v, 1)
-        dark = (cfg.blackout_start_s, cfg.blackout_end_s) if cfg.has_blackout else (np.inf,) * 2
-        _channel_kernel(
-            t, float(dt_s), np.ascontiguousarray(positions, dtype=np.float64),
-            np.ascontiguousarray(transmit, dtype=np.bool_),
-            quantize(np.asarray(values, dtype=np.float64), cfg), draws, code,
-            np.array([
+    def _kernel_params(self) -> tuple[int, np.ndarray]:
+        """The compiled step's loss-model code and parameter vector (the config is frozen:
+        worked out once per channel)."""
+        cached = getattr(self, "_kparams", None)
+        if cached is None:
+            cfg = self.config
+            dark = (cfg.blackout_start_s, cfg.blackout_end_s) if cfg.has_blackout else (
+                np.inf, np.inf)  # fmt: skip
+            prm = np.array([
                 cfg.bandwidth_bps, cfg.capacity_bits, float(cfg.packet_bits), _TOKEN_RTOL,
                 cfg.sound_speed_mps, 1.0 if cfg.propagation_delay else 0.0, cfg.loss_probability,
                 cfg.source_level_db - noise_level_db(cfg.bandwidth_hz), cfg.absorption_db_per_km,
                 cfg.snr_threshold_db, cfg.snr_width_db, cfg.ge_p_good_to_bad,
                 cfg.ge_p_bad_to_good, cfg.ge_loss_good, cfg.ge_loss_bad, cfg.ge_stationary_bad,
                 dark[0], dark[1],
-            ]),
+            ])  # fmt: skip
+            cached = self._kparams = (LOSS_MODELS.index(cfg.loss_model), prm)
+        return cached
+
+    def _step_kernel(self, t, dt_s, positions, transmit, values, rng) -> None:
+        cfg = self.config
+        code, prm = self._kernel_params()
+        e, v = self.num_envs, self.n_vehicles
+        # draws are (E, S, R, n): n = 1 for bernoulli / snr, 2 for gilbert_elliott
+        if code == 0:
+            draws = _NO_DRAWS
+        elif code == 3:
+            draws = rng.random((e, v, v, 2))
+        else:
+            draws = rng.random((e, v, v)).reshape(e, v, v, 1)
+        if cfg.quantization == "float64":
+            decoded = np.asarray(values, dtype=np.float64)  # read only by the kernel
+        else:
+            decoded = quantize(values, cfg)
+        _channel_kernel(
+            t, float(dt_s), np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(transmit, dtype=np.bool_), decoded, draws, code, prm,
             self.tokens, self.bits_sent, self.dropped_budget, self.sent_count,
             self.dropped_budget_count, self.bits_sent_total, self.pending_value,
             self.pending_tx_time_s, self.pending_arrival_s, self.last_value, self.last_rx_time_s,
@@ -941,6 +954,7 @@ except ImportError:  # pragma: no cover - numba is optional
     _numba = None
 
 _channel_kernel = None
+_NO_DRAWS = np.empty((0, 0, 0, 1))  # the draws of loss model "none"
 if _numba is not None:
 
     @_numba.njit(cache=True, nogil=True)

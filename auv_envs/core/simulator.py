@@ -153,6 +153,8 @@ class Simulator:
         self.channel = AcousticChannel(config.channel, E, V) if config.channel else None
         self.last_command = np.zeros((E, V, self.model.command_dim))
         self._obs: Observables | None = None
+        #: ``_obs_buffer`` holds the observables of the current state (compiled backend)
+        self._obs_ready = False
         self.backend = resolve_backend(config.backend)
         self._update_substeps()
         if self.backend == "numba":
@@ -232,6 +234,7 @@ class Simulator:
         if self.channel is not None:
             self.channel.reset(mask)
         self._obs = None
+        self._obs_ready = False
 
     # ------------------------------------------------------------------- step
     def check_command(self, command: np.ndarray) -> np.ndarray:
@@ -317,6 +320,7 @@ class Simulator:
         self.time_s = self.time_s + self.config.dt_s
         self.step_count += 1
         self._obs = None
+        self._obs_ready = False
 
     def _integrate_numpy(self, command: np.ndarray, z_ref: np.ndarray) -> None:
         """The reference integration of one step: ``n_substeps`` substeps of ``dt_s / n``."""
@@ -339,11 +343,14 @@ class Simulator:
     def invalidate(self) -> None:
         """Drop the cached observables: call after changing ``state`` in place."""
         self._obs = None
+        self._obs_ready = False
 
     # ------------------------------------------------------------ observables
     def observables(self) -> Observables:
         """Derived quantities of the current state (computed once per step, then cached)."""
-        if self._obs is None and self.backend == "numba":
+        if self._obs is None and self._obs_ready:  # computed by a compiled step: wrap it
+            self._obs = observables_of(self._obs_buffer)
+        elif self._obs is None and self.backend == "numba":
             # a fresh buffer each time: arrays handed out earlier (infos) are never overwritten
             self._obs_buffer = np.empty((self.num_envs, self.n_vehicles, len(kernels.OBS_FIELDS)))
             b, out = self.bank, self._obs_buffer
@@ -352,7 +359,7 @@ class Simulator:
                 self.pipeline_index, self.config.virtual_target_gain, self._tables, b.kmax, b.ds,
                 b.n_samples, b.lengths, out,
             )  # fmt: skip
-            self._obs = observables_of(out)
+            self._obs, self._obs_ready = observables_of(out), True
         elif self._obs is None:
             y = self.state
             pt = self.bank.lookup(self.path_index, y[..., st.S])
@@ -375,6 +382,23 @@ class Simulator:
                 target_xyz=np.stack([pt.x, pt.y, pt.z], axis=-1),
             )
         return self._obs
+
+    def set_observables_buffer(self, buffer: np.ndarray) -> None:
+        """Adopt ``buffer`` ``(num_envs, n_vehicles, 14)`` (``kernels.OBS_FIELDS``), computed by a
+        compiled step from the current state, as the cached observables (Numba backend)."""
+        self._obs_buffer = buffer
+        self._obs, self._obs_ready = None, True  # wrapped on first use (observables())
+
+    def observables_buffer(self) -> np.ndarray:
+        """The observables of the current state as the compiled backend's array ``(num_envs,
+        n_vehicles, 14)`` (columns ``kernels.OBS_FIELDS``); computed if not cached."""
+        if not self._obs_ready:
+            self.observables()
+        return self._obs_buffer
+
+    def has_observables(self) -> bool:
+        """Whether the observables of the current state are cached (nothing to compute)."""
+        return self._obs is not None or self._obs_ready
 
     def observe_rows(self, rows: np.ndarray) -> np.ndarray:
         """The compiled observables buffer ``(n, n_vehicles, 14)`` (``kernels.OBS_FIELDS``) of

@@ -96,17 +96,16 @@ def infos_per_agent(
         plan = _PLANS[plan_key] = (fkeys, bkeys, fnames)
     fkeys, bkeys, fnames = plan
     e = env_index
-    E, V, n_terms = terms.shape
-    nf = len(fkeys)
-    fblock = np.empty((nf + n_terms + len(COVERAGE_INFO_KEYS), V))  # filled by rows: fast
-    fblock[:nf] = [infos[k][e] for k in fkeys]
-    fblock[nf : nf + n_terms] = terms[e].T
+    V = terms.shape[1]
+    cols = [np.array([infos[k] for k in fkeys])[:, e].T, terms[e]]  # (V, keys) blocks
     if "coverage" in infos:
-        fblock[nf + n_terms :] = np.array([c[e] for c in coverage_columns(infos, E)])[:, None]
+        E = terms.shape[0]
+        cols.append(np.broadcast_to(np.array([c[e] for c in coverage_columns(infos, E)]), (V,
+                                    len(COVERAGE_INFO_KEYS))))  # fmt: skip
     else:  # coverage_columns' zeros
-        fblock[nf + n_terms :] = 0.0
-    fblock = fblock.T  # (V, keys)
-    bblock = np.array([infos[k][e] for k in bkeys], dtype=bool).reshape(len(bkeys), V).T
+        cols.append(np.zeros((V, len(COVERAGE_INFO_KEYS))))
+    fblock = np.concatenate(cols, axis=1, dtype=np.float64)
+    bblock = np.array([infos[k] for k in bkeys], dtype=bool)[:, e].T  # (V, bool keys)
     out = {}
     for name, i in zip(names, indices, strict=True):
         row = dict(zip(fnames, fblock[i], strict=True))

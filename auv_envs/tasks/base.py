@@ -49,6 +49,7 @@ from auv_envs.core.world import seabed_depth_under
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import ActionMap, check_actions
 from auv_envs.tasks.coverage import CoverageTracker
+from auv_envs.tasks.fused import FusedStep, fused_unsupported_reason
 from auv_envs.tasks.observations import (
     DEPTH_ERR_SCALE,
     DEPTH_SCALE,
@@ -124,6 +125,10 @@ class BaseTask:
     agent_prefixes = ("leader",)
     #: index of the leading vehicle of every env (the formation task changes it on failure)
     leader: np.ndarray | None = None
+    #: step by one compiled call where it applies (:mod:`auv_envs.tasks.fused`); False: the
+    #: stage-by-stage step (the same values), e.g. to compare the two
+    use_fused_step = True
+    _fused: FusedStep | bool | None = None
 
     def __init__(
         self, options, num_envs: int = 1, transmit_gate: bool = False, learned_message: bool = False
@@ -253,7 +258,7 @@ class BaseTask:
         if seeds is not None:
             seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
         sim = self.sim
-        cached = sim._obs_buffer if sim._obs is not None else None
+        cached = sim._obs_buffer if sim.has_observables() else None
         sim.reset(seeds=seeds, mask=mask)
         self._on_reset(mask)
         self.coverage.reset(mask)
@@ -261,7 +266,7 @@ class BaseTask:
         if cached is not None:  # the other envs' observables stay valid: a new buffer with them
             buf = cached.copy()
             buf[rows] = ob
-            sim._obs_buffer, sim._obs = buf, observables_of(buf)
+            sim.set_observables_buffer(buf)
         obs = self.layout.build(self.sim, rows=rows, ob=ob)
         n = rows.shape[0]
         _, infos = self._rewards_compiled(None, np.zeros((n, self.n_agents, self.act_dim)),
@@ -270,21 +275,37 @@ class BaseTask:
 
     def step(self, actions: np.ndarray):
         """Advance every env by ``dt_s`` under normalised ``actions`` (see the module docstring)."""
-        a = check_actions(actions, self._action_shape, self.agent_names)
-        a = np.clip(a, -1.0, 1.0)
-        command = self.action_map.to_command(a)
-        command = self._before_sim(command)
-        transmit, message = self._transmit(a)
-        s_prev = self.sim.state[..., st.S].copy()
-        self.sim.step(command, transmit, message)
-        self._after_sim()
-        obs = self.layout.build(self.sim)
-        rewards, infos = self._rewards(None, s_prev, a)
-        terminated, truncated = self._done(infos)
+        fused = self._fused_step()
+        if fused is not None:  # one compiled call (auv_envs.tasks.fused), the same values
+            a, command = fused.prepare_actions(actions)
+            transmit, message = self._transmit(a)
+            obs, rewards, terminated, truncated, infos = fused.step(a, command, transmit, message)
+        else:
+            a = check_actions(actions, self._action_shape, self.agent_names)
+            a = np.clip(a, -1.0, 1.0)
+            command = self.action_map.to_command(a)
+            command = self._before_sim(command)
+            transmit, message = self._transmit(a)
+            s_prev = self.sim.state[..., st.S].copy()
+            self.sim.step(command, transmit, message)
+            self._after_sim()
+            obs = self.layout.build(self.sim)
+            rewards, infos = self._rewards(None, s_prev, a)
+            terminated, truncated = self._done(infos)
         done = terminated | truncated
         if done.any():  # the episode's inspection coverage, (num_envs,) arrays, NaN elsewhere
             infos["coverage"] = self.coverage.summary(done)
         return obs, rewards, terminated, truncated, infos
+
+    def _fused_step(self) -> FusedStep | None:
+        """The task's fused step (built on first use), or None where it does not apply
+        (:func:`auv_envs.tasks.fused.fused_unsupported_reason`) or ``use_fused_step`` is off."""
+        if not self.use_fused_step:
+            return None
+        if self._fused is None:
+            ok = fused_unsupported_reason(self) is None
+            self._fused = FusedStep(self) if ok else False
+        return self._fused or None
 
     def state(self) -> np.ndarray:
         """Global state ``(num_envs, state_dim)`` for centralised critics.

@@ -180,6 +180,8 @@ class FormationTask(BaseTask):
         return delta, dist, slot
 
     def _extra_infos(self, rows=None) -> dict[str, np.ndarray]:
+        if rows is None and self._fail_time is None:  # vehicle 0 leads and nobody fails
+            return {"is_leader": self._leader_only.copy(), "failed": self.failed.copy()}
         lead = self.leader if rows is None else self.leader[rows]
         failed = self.failed if rows is None else self.failed[rows]
         is_leader = np.zeros((lead.shape[0], self.n_agents), dtype=bool)

@@ -82,6 +82,27 @@ if HAVE_NUMBA:
             for j in range(n + 6):
                 col[j] = min(max(col[j] * inv[j], low[j]), high[j])
 
+    @_jit
+    def prepare_actions(act, centre, half, low, high, a_out, cmd_out):
+        """Normalised actions ``act (E, V, A)`` clipped into [-1, 1] (``a_out``) and their
+        saturated physical commands ``cmd_out (E, V, C)``: ``clip(centre + a * half, low,
+        high)`` (the arithmetic of check_actions, np.clip, ActionMap.to_command and
+        VehicleModel.saturate). Returns -1, or the flat index of the first non-finite action
+        (then the outputs are incomplete)."""
+        E, V, A = act.shape
+        C = cmd_out.shape[2]
+        for e in range(E):
+            for v in range(V):
+                for k in range(A):
+                    x = act[e, v, k]
+                    if not math.isfinite(x):
+                        return (e * V + v) * A + k
+                    a_out[e, v, k] = min(max(x, -1.0), 1.0)
+                for k in range(C):
+                    c = centre[k] + a_out[e, v, k] * half[k]
+                    cmd_out[e, v, k] = min(max(c, low[k]), high[k])
+        return -1
+
     def _make_own(parallel: bool):
         loop = numba.prange if parallel else range
 

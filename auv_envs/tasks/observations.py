@@ -287,7 +287,12 @@ class ObservationLayout:
     def build(self, sim: Simulator, rows=None, ob=None) -> np.ndarray:
         """The observation array ``(num_envs, n_agents, dim)`` of the simulator's current state
         (with ``rows``: of those envs only, ``ob`` their ``Simulator.observe_rows`` buffer)."""
-        base = self._build_base(sim, rows, ob)
+        return self.add_fine(self._build_base(sim, rows, ob), sim, rows, ob)
+
+    def add_fine(self, base: np.ndarray, sim: Simulator, rows=None, ob=None) -> np.ndarray:
+        """The full observation from ``base`` (every component but the fine error features,
+        ``(E, V, dim - n_fine)``): ``base`` itself without them (``rows``, ``ob``: as in
+        :meth:`build`)."""
         if self.fine_error_scale_m is None:
             return base
         if rows is None:

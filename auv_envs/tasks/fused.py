@@ -1,0 +1,371 @@
+"""One compiled call per step: the whole batch's step of a task in a single Numba kernel.
+
+:meth:`auv_envs.tasks.base.BaseTask.step` on the compiled backend does, in one call of
+:func:`fused_step` for every env of the batch,
+
+1. the vehicles' step: the saturated commands held over ``dt_s``, RK4 with the virtual target
+   (:func:`auv_envs.core.kernels.step_serial`), the positions at the start of the step kept for
+   the channel's ranges;
+2. the acoustic channel's step (token buckets, propagation delay, losses, delivery:
+   ``auv_envs.core.channel._channel_kernel_impl``);
+3. the observables of the new state (Frenet errors, ``kernels.observe_serial``);
+4. the observations' own and shared parts (:mod:`auv_envs.tasks.kernels`);
+5. the formation errors about each env's leading vehicle;
+6. the cameras' coverage record;
+7. the safety checks, failures and reward terms (``tasks.kernels.terms_serial``);
+8. the episode ends: ``terminated`` (a vehicle lost, the leading target at its path's end, and
+   grounding / collision where they terminate) and ``truncated`` (``max_steps``).
+
+Each stage is the batched kernel the unfused path calls (the same code, so the same values bit for
+bit); above ``PARALLEL_THRESHOLD`` vehicles the ``prange`` twins run. What stays in Python per
+step is only what needs NumPy's or the caller's objects: the action check (one small kernel), the
+transmit decision, the channel's random draws and message quantisation (which come before the
+physics and do not depend on it), the ocean current's update (after, as in
+``Simulator.step``), the weighted sum of the reward terms (the reference's ``stacked @ weights``),
+the fine observation features when configured, and the infos dict of views into the kernel's
+output arrays. ``tests/test_fused_step.py`` checks that fused and unfused steps agree bit for bit
+over whole episodes of every supported configuration.
+
+Not fused (the task falls back to its stage-by-stage step, with the same results): the NumPy
+backend, the channel's airtime mode, and a leader failure (its hooks act between the physics and
+the observations).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from auv_envs.core import kernels as ck
+from auv_envs.core import state as st
+from auv_envs.core.channel import _channel_kernel, _NO_DRAWS, quantize
+from auv_envs.tasks import kernels as tk
+from auv_envs.tasks.actions import check_actions
+from auv_envs.tasks.coverage import _update_kernel, _update_parallel
+from auv_envs.tasks.observations import AGE_BOUND, AGE_SCALE, _age_reference_s
+
+__all__ = ["FusedStep", "fused_unsupported_reason", "fused_step"]
+
+if tk.HAVE_NUMBA:
+    import numba
+
+    @numba.njit(cache=True, nogil=True)
+    def fused_step(parallel, dyn, chan, obsv, own, shared, form, cov, terms, done):
+        """The batch's step (module docstring); every output is written in place."""
+        # 1. dynamics (positions at the start kept for the channel)
+        state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp, lengths, nsub = dyn
+        E, V = state.shape[0], state.shape[1]
+        has_ch, sent_from, s_prev = chan[0], chan[1], chan[2]
+        for e in range(E):
+            for v in range(V):
+                s_prev[e, v] = state[e, v, 8]
+                if has_ch:
+                    for k in range(3):
+                        sent_from[e, v, k] = state[e, v, k]
+        if parallel:
+            ck.step_parallel(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds,
+                             nsamp, lengths, nsub)  # fmt: skip
+        else:
+            ck.step_serial(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds,
+                           nsamp, lengths, nsub)  # fmt: skip
+        # 2. channel
+        if has_ch:
+            (_, _, _, t, tx, decoded, draws, lcode, cprm, tokens, bits_sent, dropped, sent_count,
+             dropped_count, bits_total, pv, ptx, parr, lv, lrx, ltx, delivered, dcount, lost,
+             overwritten, ge_state, dark_lost) = chan  # fmt: skip
+            _channel_kernel(t, dt, sent_from, tx, decoded, draws, lcode, cprm, tokens, bits_sent,
+                            dropped, sent_count, dropped_count, bits_total, pv, ptx, parr, lv,
+                            lrx, ltx, delivered, dcount, lost, overwritten, ge_state,
+                            dark_lost)  # fmt: skip
+        # 3. observables
+        lat, psi_start, pipe_idx, k1, ob = obsv
+        if parallel:
+            ck.observe_parallel(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp,
+                                lengths, ob)  # fmt: skip
+        else:
+            ck.observe_serial(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp,
+                              lengths, ob)  # fmt: skip
+        # 4. observations
+        otab, olen, ods, onsamp, okmax, preview, v_lead, inv, low, high, obs = own
+        if parallel:
+            tk.own_observation_parallel(state, ob, otab, olen, ods, onsamp, okmax, pidx, preview,
+                                        v_lead, inv, low, high, obs)  # fmt: skip
+        else:
+            tk.own_observation(state, ob, otab, olen, ods, onsamp, okmax, pidx, preview, v_lead,
+                               inv, low, high, obs)  # fmt: skip
+        has_shared, ref, val, t_new, others, msg_scale, lane, own_dim = shared
+        if has_shared:
+            tk.shared_observation(ref, val, t_new, others, msg_scale, AGE_SCALE, AGE_BOUND, lane,
+                                  own_dim, obs)  # fmt: skip
+        # 5. formation
+        (has_form, l0, lat_d, alt, psi0, ftab, flen, fds, fnsamp, fkmax, delta, dist, slot,
+         leader, failed, sigma_lead) = form  # fmt: skip
+        if has_form:
+            for e in range(E):
+                sigma_lead[e] = ob[e, leader[e], 10]
+                for v in range(V):
+                    for k in range(3):
+                        slot[e, v, k] = np.nan
+            tk.formation(sigma_lead, pipe_idx, state, l0, lat_d, alt, psi0, ftab, flen, fds,
+                         fnsamp, fkmax, delta, dist, slot, leader, failed)  # fmt: skip
+        # 6. coverage
+        (seen, sigma_lo, sigma_hi, bin_xyz, stride, pad, window, n_bins, bins_env, width, reach,
+         axis_h, axis_z, cos2, range2, hits) = cov  # fmt: skip
+        for e in range(E):
+            s1 = ob[e, leader[e], 10]
+            sigma_lo[e] = min(sigma_lo[e], s1)
+            sigma_hi[e] = max(sigma_hi[e], s1)
+        q = state[:, :, 0:3]
+        psi = state[:, :, 3]
+        sigma = ob[:, :, 10]
+        along = ob[:, :, 3]
+        if parallel:
+            _update_parallel(seen, q, psi, sigma, along, pipe_idx, bin_xyz, stride, pad, window,
+                             n_bins, bins_env, width, reach, axis_h, axis_z, cos2, range2,
+                             hits)  # fmt: skip
+        else:
+            _update_kernel(seen, q, psi, sigma, along, pipe_idx, bin_xyz, stride, pad, window,
+                           n_bins, bins_env, width, reach, axis_h, axis_z, cos2, range2,
+                           hits)  # fmt: skip
+        # 7. safety, failures, reward terms
+        (cos_e, ptab, pkmax, pds, pnsamp, plengths, slope, coll_d, near_d, span, lost_d,
+         prog_scale, act, ncmd, bits, bits_scale, codes, stacked, fout, bout) = terms  # fmt: skip
+        for e in range(E):
+            for v in range(V):
+                cos_e[e, v] = np.cos(ob[e, v, 5])
+        if has_ch:
+            for e in range(E):
+                for v in range(V):
+                    bits[e, v] = chan[10][e, v]
+        if parallel:
+            tk.terms_parallel(ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx,
+                              lat, slope, coll_d, near_d, span, lost_d, v_lead, prog_scale,
+                              s_prev, True, act, ncmd, bits, bits_scale, delta, dist, codes,
+                              stacked, fout, bout)  # fmt: skip
+        else:
+            tk.terms_serial(ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat,
+                            slope, coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev,
+                            True, act, ncmd, bits, bits_scale, delta, dist, codes, stacked, fout,
+                            bout)  # fmt: skip
+        # 8. episode ends
+        step_count, max_steps, on_ground, on_coll, terminated, truncated, end = done
+        for e in range(E):
+            lead = leader[e]
+            p = pidx[e, lead]
+            reached = state[e, lead, 8] >= lengths[p]
+            term = reached
+            for v in range(V):
+                if bout[2, e, v] or (on_ground and bout[0, e, v]) or (on_coll and bout[1, e, v]):
+                    term = True
+            end[e] = reached
+            terminated[e] = term
+            truncated[e] = step_count[e] >= max_steps
+
+else:  # pragma: no cover - exercised on machines without numba
+    fused_step = None
+
+
+def fused_unsupported_reason(task) -> str | None:
+    """Why ``task`` cannot take the fused step (None when it can)."""
+    sim = task.sim
+    if fused_step is None:
+        return "Numba is not installed"
+    if sim.backend != "numba" or not task.compiled_rewards or not task.layout._use_kernel:
+        return "the NumPy backend"
+    if sim.channel is not None and (sim.channel.airtime_mode or not sim.channel.use_kernel):
+        return "the channel's airtime mode (NumPy path)"
+    if getattr(task, "_fail_time", None) is not None:
+        return "a leader failure (hooks between the physics and the observations)"
+    return None
+
+
+class FusedStep:
+    """The fused step of one task (module docstring): ``step(a)`` for actions already checked
+    and clipped, returning what :meth:`BaseTask.step` returns."""
+
+    def __init__(self, task):
+        self.task = task
+        sim = task.sim
+        E, V = task.num_envs, task.n_agents
+        self.parallel = E * V >= ck.PARALLEL_THRESHOLD
+        am, model = task.action_map, sim.model
+        self._ncmd = am.command_dim
+        self._act_static = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (
+            am.centre, am.half_range, model.command_low, model.command_high))  # fmt: skip
+        self._sent_from = np.zeros((E, V, 3))
+        self._s_prev = np.zeros((E, V))
+        self._leader0 = np.zeros(E, dtype=np.intp)
+        self._no_failed = np.zeros((E, V), dtype=bool)
+        self._sigma_lead = np.zeros(E)
+        self._zero_bits = np.zeros((E, V))
+        lay = task.layout
+        p = lay._paths
+        self._own_static = (p.table, p.lengths, p.ds, p.n_samples, p.kmax, lay.preview_m,
+                            float(lay.leader_speed), lay._inv_own, lay._low_own, lay._high_own)  # fmt: skip
+        self._has_shared = bool(lay.shared and V > 1)
+        self._lane_only = bool(lay.shared and V == 1)
+        self._no_others, self._no_lane = np.zeros((V, 0), dtype=np.intp), np.zeros((V, 2))
+        self._has_form = V > 1 and hasattr(task, "_pipes")
+        if self._has_form:
+            fp = task._pipes
+            self._form_static = (task._l0, task._d, task._alt, task._pipe_psi0, fp.table,
+                                 fp.lengths, fp.ds, fp.n_samples, fp.kmax)  # fmt: skip
+        else:  # not read: the formation stage is skipped (arrays of the same types)
+            self._form_static = (task._l0, task._d, np.zeros(V), np.zeros(1), p.table,
+                                 p.lengths, p.ds, p.n_samples, p.kmax)  # fmt: skip
+        c = task.coverage
+        self._cov_static = (c._bin_xyz, c._stride, c._pad, c._window, c.n_bins,
+                            c.bins_per_pipeline, c.bin_width_m, c._reach_m,
+                            c._side * c._axis_h, c._axis_z, c._cos2_half, c._range2)  # fmt: skip
+        pb = sim.pipeline_bank
+        self._terms_static = (task._ptab, pb.kmax, pb.ds, pb.n_samples, pb.lengths,
+                              float(task._slope), task.collision_distance_m,
+                              task.near_miss_distance_m, task._span, task.lost_distance_m,
+                              task._progress_scale)  # fmt: skip
+
+    def prepare_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
+        """``(a, command)``: the actions checked (:func:`~auv_envs.tasks.actions.check_actions`'s
+        errors), clipped into [-1, 1], and their saturated physical commands."""
+        task = self.task
+        try:
+            a = np.ascontiguousarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.shape != task._action_shape:
+            check_actions(actions, task._action_shape, task.agent_names)  # raises
+        out = np.empty(a.shape)
+        command = np.empty(a.shape[:2] + (self._ncmd,))
+        bad = tk.prepare_actions(a, *self._act_static, out, command)
+        if bad >= 0:
+            check_actions(actions, task._action_shape, task.agent_names)  # raises
+        return out, command
+
+    def _channel_args(self, tx, values):
+        sim = self.task.sim
+        ch = sim.channel
+        E, V = sim.num_envs, sim.n_vehicles
+        t = sim.time_s
+        if ch is None:
+            z2, zb2 = np.zeros((E, V)), np.zeros((E, V), dtype=bool)
+            z3, zi2, zi3 = np.zeros((E, V, V)), np.zeros((E, V), np.int64), np.zeros((E, V, V),
+                                                                                        np.int64)  # fmt: skip
+            zb3, zg = np.zeros((E, V, V), dtype=bool), np.zeros((E, V, V), dtype=np.int8)
+            return (False, self._sent_from, self._s_prev, t, zb2, z2, _NO_DRAWS, 0, np.zeros(18),
+                    z2, z2, zb2, zi2, zi2, z2, z3, z3, z3, z3, z3, z3, zb3, zi3, zi3, zi3, zg,
+                    zi3)  # fmt: skip
+        cfg = ch.config
+        if cfg.tdma_slot_s is not None:
+            tx = ch._schedule(t, tx)
+        code, prm = ch._kernel_params()
+        if code == 0:
+            draws = _NO_DRAWS
+        elif code == 3:
+            draws = sim.rng.view(None).random((E, V, V, 2))
+        else:
+            draws = sim.rng.view(None).random((E, V, V)).reshape(E, V, V, 1)
+        decoded = values if cfg.quantization == "float64" else quantize(values, cfg)
+        return (True, self._sent_from, self._s_prev, t, np.ascontiguousarray(tx, np.bool_),
+                np.ascontiguousarray(decoded, np.float64), draws, code, prm, ch.tokens,
+                ch.bits_sent, ch.dropped_budget, ch.sent_count, ch.dropped_budget_count,
+                ch.bits_sent_total, ch.pending_value, ch.pending_tx_time_s,
+                ch.pending_arrival_s, ch.last_value, ch.last_rx_time_s, ch.last_tx_time_s,
+                ch.delivered, ch.delivered_count, ch.lost_count, ch.overwritten_count,
+                ch.ge_state, ch.blackout_lost_count)  # fmt: skip
+
+    def step(self, a: np.ndarray, command: np.ndarray, tx, message):
+        """One step of every env under clipped actions ``a`` and saturated ``command``;
+        ``tx``/``message``: the task's transmit decision (``message`` None: each sender's
+        pipeline arc length at the start of the step)."""
+        task = self.task
+        sim = task.sim
+        E, V = task.num_envs, task.n_agents
+        b = sim.bank
+        if sim.channel is not None:
+            if message is None:
+                values = sim.observables_buffer()[..., 10]  # sigma at the start of the step
+            else:
+                values = np.asarray(message, dtype=float)
+            chan = self._channel_args(tx, values)
+        else:
+            chan = self._channel_args(None, None)
+        dyn = (sim.state, command, sim.current.velocity(), sim.path_index, sim._params,
+               sim._code, sim._integ, float(sim.config.dt_s), sim._tables, b.kmax, b.ds,
+               b.n_samples, b.lengths, sim.n_substeps)  # fmt: skip
+        ob = np.empty((E, V, len(ck.OBS_FIELDS)))
+        obsv = (sim.lateral_offsets, sim.pipeline_bank.psi_start, sim.pipeline_index,
+                float(sim.config.virtual_target_gain), ob)  # fmt: skip
+        lay = task.layout
+        obs = np.empty((E, V, lay._fine_start))
+        own = self._own_static + (obs,)
+        t_new = sim.time_s + sim.config.dt_s
+        ch = sim.channel
+        if self._has_shared:
+            shared = (True, _age_reference_s(ch), ch.last_value, t_new, lay._others_c,
+                      float(lay.message_scale), lay._lane_c, lay.own_dim)  # fmt: skip
+        else:  # not read (the shared stage is skipped): arrays of the same types
+            z3 = np.zeros((E, V, V))
+            shared = (False, z3, z3, t_new, self._no_others, 1.0, self._no_lane, 0)
+        delta = np.zeros((E, V))
+        dist = np.zeros((E, V))
+        slot = np.empty((E, V, 3)) if self._has_form else task.last_slot_xyz  # NaN-filled
+        leader = task.leader if task.leader is not None else self._leader0
+        failed = getattr(task, "failed", self._no_failed)
+        form = (self._has_form,) + self._form_static + (delta, dist, slot, leader, failed,
+                                                        self._sigma_lead)  # fmt: skip
+        cv = task.coverage
+        hits = np.zeros((E, V), dtype=np.int64)
+        cov = (cv._seen, cv._sigma_lo, cv._sigma_hi) + self._cov_static + (hits,)
+        T = task._codes.shape[0]
+        stacked = np.empty((E, V, T))
+        fout = np.empty((3, E, V))
+        bout = np.empty((4, E, V), dtype=bool)
+        bits = np.zeros((E, V))
+        cos_e = np.empty((E, V))
+        terms = (cos_e,) + self._terms_static + (a, task._cmd_dim, bits, task._bits_scale,
+                                                 task._codes, stacked, fout, bout)  # fmt: skip
+        sim.step_count += 1  # Simulator.step's increment (in place), read by the truncation
+        step_count = sim.step_count
+        terminated = np.empty(E, dtype=bool)
+        truncated = np.empty(E, dtype=bool)
+        end = np.empty(E, dtype=bool)
+        done = (step_count, task.max_steps, task.terminate_on_grounding,
+                task.terminate_on_collision, terminated, truncated, end)  # fmt: skip
+        fused_step(self.parallel, dyn, chan, obsv, own, shared, form, cov, terms, done)
+        # the simulator's bookkeeping (Simulator.step's, in its order)
+        sim.last_command = command
+        if not sim.current._constant:
+            sim.current.step(sim.config.dt_s, sim.rng.view(None))
+        sim.time_s = t_new
+        sim.set_observables_buffer(ob)
+        cv._pidx = sim.pipeline_index
+        if self._lane_only:
+            obs[..., lay.own_dim :] = lay._lane
+        obs = lay.add_fine(obs, sim, None, None)
+        # rewards and infos (BaseTask._rewards_compiled's layout)
+        rewards = stacked @ task.weights
+        term_views = dict(zip(task.term_names, stacked.transpose(2, 0, 1), strict=True))
+        safety = {"altitude_m": fout[0], "grounded": bout[0]}
+        if V > 1:
+            safety["min_separation_m"] = fout[1]
+        safety["collision"] = bout[1]
+        infos = {
+            "cross_track_error": ob[..., 4],
+            "along_track_error": ob[..., 3],
+            "heading_error": ob[..., 5],
+            "depth_error": ob[..., 6],
+            "speed": ob[..., 0],
+            "distance_to_target": fout[2],
+            "bits_sent": bits,
+            "formation_error": delta,
+            "slot_distance": dist,
+            "lost": bout[2],
+            **safety,
+            **task._extra_infos(None),
+            "reward": rewards,
+            "reward_terms": term_views,
+        }
+        task.last_delta_s, task.last_slot_xyz, task.last_terms = delta, slot, stacked
+        infos["reached_end"] = end
+        return obs, rewards, terminated, truncated, infos
+
+
+_ = st  # the state layout (auv_envs.core.state) is the one the kernels hard-code

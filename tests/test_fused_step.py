@@ -1,0 +1,163 @@
+"""The fused step (one compiled call per step, ``auv_envs.tasks.fused``) equals the stage-by-stage
+step bit for bit: observations, rewards, episode ends, infos, and the state left behind (vehicles,
+channel, current, coverage), over whole episodes with resets, for every configuration it takes;
+and the configurations it does not take fall back to the stage-by-stage step."""
+
+import numpy as np
+import pytest
+
+from auv_envs.tasks import kernels as tk
+from auv_envs.tasks.formation import FormationTask
+from auv_envs.tasks.fused import FusedStep, fused_unsupported_reason
+from auv_envs.tasks.options import FormationOptions, PipelineFollowingOptions
+from auv_envs.tasks.pipeline_following import PipelineFollowingTask
+
+pytestmark = pytest.mark.skipif(not tk.HAVE_NUMBA, reason="numba not installed")
+
+CURRENT = {"mean_speed_mps": 0.3, "speed_std_mps": 0.1, "direction_std_rad": 0.4}
+CASES = [
+    ("formation", {}),
+    ("formation", {"transmit_gate": False, "broadcast_period_s": 1.0, "current": CURRENT}),
+    ("formation", {"message_mode": "learned", "fine_error_scale_m": 0.5}),
+    ("formation", {"fine_error_scale_m": 0.5, "vehicle_model": "dynamic"}),
+    ("formation", {"channel": {"loss_model": "bernoulli", "loss_probability": 0.3,
+                               "quantization": "uniform", "message_bits": 12}}),  # fmt: skip
+    ("formation", {"channel": {"loss_model": "gilbert_elliott", "timestamped": True}}),
+    ("formation", {"channel": {"loss_model": "snr", "tdma_slot_s": 0.5}}),
+    ("formation", {"n_followers": 6, "seabed": {"cross_slope_rad": 0.05},
+                   "terminate_on_collision": True, "pipelines": ["paper", "s_curve"]}),  # fmt: skip
+    ("single", {}),
+    ("single", {"current": CURRENT, "vehicle_model": "dynamic", "fine_error_scale_m": 0.2}),
+    ("single", {"pipelines": ["paper", "s_curve", "straight"], "terminate_on_grounding": True}),
+]
+
+
+def _make(kind: str, n_envs: int, fused: bool, **kw):
+    kw.setdefault("max_cycles", 70)  # episodes end (and reset) within the runs
+    if kind == "formation":
+        task = FormationTask(
+            FormationOptions.from_kwargs(position_noise_m=3.0, heading_noise_rad=0.3, **kw),
+            num_envs=n_envs,
+        )
+    else:
+        task = PipelineFollowingTask(
+            PipelineFollowingOptions.from_kwargs(position_noise_m=3.0, heading_noise_rad=0.3,
+                                                 **kw),  # fmt: skip
+            num_envs=n_envs,
+        )
+    task.use_fused_step = fused
+    return task
+
+
+def _equal(a, b, path: str = "") -> None:
+    if isinstance(a, dict):
+        assert list(a) == list(b), path
+        for k in a:
+            _equal(a[k], b[k], f"{path}/{k}")
+        return
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.dtype == b.dtype and a.shape == b.shape, path
+    np.testing.assert_array_equal(a, b, err_msg=path)
+
+
+def _run(kind: str, n_envs: int, steps: int, fused: bool, **kw):
+    """Per step: (obs, rewards, terminated, truncated, infos) copies; then the task."""
+    task = _make(kind, n_envs, fused, **kw)
+    rng = np.random.default_rng(7)
+    task.reset(seeds=np.arange(n_envs))
+    out = []
+    for k in range(steps):
+        # a large spread: vehicles get lost, ground and collide, so episodes end and reset
+        a = rng.uniform(-1.5, 1.5, (n_envs, task.n_agents, task.act_dim))
+        step = task.step(a)
+        out.append(tuple(_copy(x) for x in step))
+        done = step[2] | step[3]
+        if done.any():
+            task.reset_rows(1000 + k + np.arange(int(done.sum())), done)
+    return out, task
+
+
+def _copy(x):
+    if isinstance(x, dict):
+        return {k: _copy(v) for k, v in x.items()}
+    return np.array(x, copy=True)
+
+
+@pytest.mark.parametrize(("kind", "kw"), CASES)
+def test_fused_step_equals_stage_by_stage(kind, kw) -> None:
+    fused, ft = _run(kind, 5, 160, True, **kw)
+    ref, rt = _run(kind, 5, 160, False, **kw)
+    assert isinstance(ft._fused, FusedStep) and rt._fused is None
+    assert sum(bool(s[2].any() or s[3].any()) for s in ref) > 0, "no episode ended"
+    for k, (x, y) in enumerate(zip(fused, ref, strict=True)):
+        for i, (u, w) in enumerate(zip(x, y, strict=True)):
+            _equal(u, w, f"step {k} item {i}")
+    sf, sr = ft.sim, rt.sim
+    for name in ("state", "time_s", "step_count", "last_command"):
+        np.testing.assert_array_equal(getattr(sf, name), getattr(sr, name), err_msg=name)
+    np.testing.assert_array_equal(sf.current.velocity(), sr.current.velocity())
+    np.testing.assert_array_equal(sf.rng.counters, sr.rng.counters)
+    np.testing.assert_array_equal(ft.coverage._seen, rt.coverage._seen)
+    np.testing.assert_array_equal(ft.state(), rt.state())
+    if sf.channel is not None:
+        for name in ("tokens", "last_value", "last_rx_time_s", "pending_arrival_s",
+                     "sent_count", "lost_count", "bits_sent_total"):  # fmt: skip
+            np.testing.assert_array_equal(
+                getattr(sf.channel, name), getattr(sr.channel, name), err_msg=name
+            )
+
+
+def test_fused_step_threaded_equals_serial(monkeypatch) -> None:
+    """Above the batch threshold the fused step runs its stages' prange twins: the same."""
+    import auv_envs.core.kernels as ck
+    import auv_envs.tasks.coverage as cov
+    import auv_envs.tasks.fused as fz
+
+    def run(threshold: int):
+        for module in (ck, tk, cov, fz):
+            monkeypatch.setattr(module.ck if module is fz else module, "PARALLEL_THRESHOLD",
+                                threshold)  # fmt: skip
+        out, task = _run("formation", 6, 60, True)
+        assert task._fused.parallel == (threshold == 1)
+        return out
+
+    for x, y in zip(run(1), run(10**9), strict=True):
+        for u, w in zip(x, y, strict=True):
+            _equal(u, w)
+
+
+@pytest.mark.parametrize(
+    ("kw", "reason"),
+    [
+        ({"backend": "numpy"}, "NumPy"),
+        ({"leader_failure_time": 3.0}, "leader failure"),
+        ({"channel": {"bit_rate_bps": 80.0, "frame_bits": 64}}, "airtime"),
+    ],
+)
+def test_unsupported_configurations_fall_back(kw, reason) -> None:
+    task = _make("formation", 2, True, **kw)
+    assert reason in fused_unsupported_reason(task)
+    task.reset(seeds=np.arange(2))
+    obs, *_ = task.step(np.zeros((2, task.n_agents, task.act_dim)))
+    assert task._fused is False and np.all(np.isfinite(obs))
+
+
+@pytest.mark.parametrize("fused", [True, False])
+def test_bad_actions_raise_the_same_errors(fused) -> None:
+    task = _make("formation", 2, fused)
+    task.reset(seeds=np.arange(2))
+    a = np.zeros((2, task.n_agents, task.act_dim))
+    a[1, 2, 0] = np.nan
+    with pytest.raises(ValueError, match=r"non-finite.*agent 'follower_2'.*\(1, 2, 0\)"):
+        task.step(a)
+    with pytest.raises(ValueError, match="must have shape"):
+        task.step(np.zeros((2, task.n_agents)))
+    with pytest.raises(ValueError, match="must be numeric"):
+        task.step("fast")
+    # finite values out of range are clipped, as documented: the same step as at the bounds
+    twin = _make("formation", 2, fused)
+    twin.reset(seeds=np.arange(2))
+    big = np.full((2, task.n_agents, task.act_dim), 7.0)
+    out, ref = task.step(big), twin.step(np.ones_like(big))
+    for u, w in zip(out, ref, strict=True):
+        _equal(u, w)
