@@ -20,12 +20,28 @@ CASES = [
     ("formation", {"transmit_gate": False, "broadcast_period_s": 1.0, "current": CURRENT}),
     ("formation", {"message_mode": "learned", "fine_error_scale_m": 0.5}),
     ("formation", {"fine_error_scale_m": 0.5, "vehicle_model": "dynamic"}),
-    ("formation", {"channel": {"loss_model": "bernoulli", "loss_probability": 0.3,
-                               "quantization": "uniform", "message_bits": 12}}),  # fmt: skip
+    (
+        "formation",
+        {
+            "channel": {
+                "loss_model": "bernoulli",
+                "loss_probability": 0.3,
+                "quantization": "uniform",
+                "message_bits": 12,
+            }
+        },
+    ),  # fmt: skip
     ("formation", {"channel": {"loss_model": "gilbert_elliott", "timestamped": True}}),
     ("formation", {"channel": {"loss_model": "snr", "tdma_slot_s": 0.5}}),
-    ("formation", {"n_followers": 6, "seabed": {"cross_slope_rad": 0.05},
-                   "terminate_on_collision": True, "pipelines": ["paper", "s_curve"]}),  # fmt: skip
+    (
+        "formation",
+        {
+            "n_followers": 6,
+            "seabed": {"cross_slope_rad": 0.05},
+            "terminate_on_collision": True,
+            "pipelines": ["paper", "s_curve"],
+        },
+    ),  # fmt: skip
     ("single", {}),
     ("single", {"current": CURRENT, "vehicle_model": "dynamic", "fine_error_scale_m": 0.2}),
     ("single", {"pipelines": ["paper", "s_curve", "straight"], "terminate_on_grounding": True}),
@@ -41,8 +57,9 @@ def _make(kind: str, n_envs: int, fused: bool, **kw):
         )
     else:
         task = PipelineFollowingTask(
-            PipelineFollowingOptions.from_kwargs(position_noise_m=3.0, heading_noise_rad=0.3,
-                                                 **kw),  # fmt: skip
+            PipelineFollowingOptions.from_kwargs(
+                position_noise_m=3.0, heading_noise_rad=0.3, **kw
+            ),  # fmt: skip
             num_envs=n_envs,
         )
     task.use_fused_step = fused

@@ -37,7 +37,7 @@ import numpy as np
 
 from auv_envs.core import kernels as ck
 from auv_envs.core import state as st
-from auv_envs.core.channel import _channel_kernel, _NO_DRAWS, quantize
+from auv_envs.core.channel import _NO_DRAWS, _channel_kernel, quantize
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import check_actions
 from auv_envs.tasks.coverage import _update_kernel, _update_parallel
@@ -200,7 +200,8 @@ class FusedStep:
         lay = task.layout
         p = lay._paths
         self._own_static = (p.table, p.lengths, p.ds, p.n_samples, p.kmax, lay.preview_m,
-                            float(lay.leader_speed), lay._inv_own, lay._low_own, lay._high_own)  # fmt: skip
+                            float(lay.leader_speed), lay._inv_own, lay._low_own,
+                            lay._high_own)  # fmt: skip
         self._has_shared = bool(lay.shared and V > 1)
         self._lane_only = bool(lay.shared and V == 1)
         self._no_others, self._no_lane = np.zeros((V, 0), dtype=np.intp), np.zeros((V, 2))
@@ -216,6 +217,12 @@ class FusedStep:
         self._cov_static = (c._bin_xyz, c._stride, c._pad, c._window, c.n_bins,
                             c.bins_per_pipeline, c.bin_width_m, c._reach_m,
                             c._side * c._axis_h, c._axis_z, c._cos2_half, c._range2)  # fmt: skip
+        # no channel: the channel stage is skipped (placeholders, never read)
+        z2, zb2, z3 = np.zeros((E, V)), np.zeros((E, V), dtype=bool), np.zeros((E, V, V))
+        zi2, zi3, zb3 = np.zeros((E, V), np.int64), np.zeros((E, V, V), np.int64), z3 > 0
+        self._no_channel = (False, self._sent_from, self._s_prev, z2[:, 0], zb2, z2, _NO_DRAWS,
+                            0, np.zeros(18), z2, z2, zb2, zi2, zi2, z2, z3, z3, z3, z3, z3, z3,
+                            zb3, zi3, zi3, zi3, zi3.astype(np.int8), zi3)  # fmt: skip
         pb = sim.pipeline_bank
         self._terms_static = (task._ptab, pb.kmax, pb.ds, pb.n_samples, pb.lengths,
                               float(task._slope), task.collision_distance_m,
@@ -245,13 +252,7 @@ class FusedStep:
         E, V = sim.num_envs, sim.n_vehicles
         t = sim.time_s
         if ch is None:
-            z2, zb2 = np.zeros((E, V)), np.zeros((E, V), dtype=bool)
-            z3, zi2, zi3 = np.zeros((E, V, V)), np.zeros((E, V), np.int64), np.zeros((E, V, V),
-                                                                                        np.int64)  # fmt: skip
-            zb3, zg = np.zeros((E, V, V), dtype=bool), np.zeros((E, V, V), dtype=np.int8)
-            return (False, self._sent_from, self._s_prev, t, zb2, z2, _NO_DRAWS, 0, np.zeros(18),
-                    z2, z2, zb2, zi2, zi2, z2, z3, z3, z3, z3, z3, z3, zb3, zi3, zi3, zi3, zg,
-                    zi3)  # fmt: skip
+            return self._no_channel
         cfg = ch.config
         if cfg.tdma_slot_s is not None:
             tx = ch._schedule(t, tx)
