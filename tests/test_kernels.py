@@ -60,3 +60,20 @@ def test_parallel_kernel_matches_serial() -> None:
         kern(s, cmd, sim.current.velocity(), *args, b.kmax, b.ds, b.n_samples, b.lengths)
         outs.append(s)
     np.testing.assert_array_equal(outs[0], outs[1])
+
+
+def test_compiled_closest_arc_length_equals_reference() -> None:
+    """The reset's closest-point search, compiled, gives PathBank.closest_arc_length's arc
+    lengths bit for bit (points on, beside, before and beyond several paths)."""
+    from auv_envs.tasks.formation import FormationTask
+    from auv_envs.tasks.options import FormationOptions
+
+    opts = FormationOptions.from_kwargs(pipelines=["paper", "s_curve", "straight"])
+    sim = FormationTask(opts, num_envs=4).sim
+    assert sim.backend == "numba"
+    rng = np.random.default_rng(0)
+    pidx = rng.integers(0, sim.bank.n_paths, (300, 3))
+    xy = rng.uniform(-150.0, 700.0, (300, 3, 2))
+    np.testing.assert_array_equal(
+        sim._closest_arc_length(pidx, xy), sim.bank.closest_arc_length(pidx, xy)
+    )

@@ -586,7 +586,8 @@ class AcousticChannel:
     def reset(self, mask: np.ndarray | None = None) -> None:
         """Empty the selected envs (boolean ``(num_envs,)``; ``None`` = all): full buckets,
         nothing pending or received, counters zeroed, Gilbert-Elliott states undrawn."""
-        m = slice(None) if mask is None else np.asarray(mask, dtype=bool)
+        # indices, not the mask: cheaper for a few of many envs (auto-resets)
+        m = slice(None) if mask is None else np.flatnonzero(np.asarray(mask, dtype=bool))
         self.tokens[m] = self.config.capacity_bits
         self.bits_sent[m] = 0.0
         for name in ("dropped_budget", "dropped_busy", "dropped_schedule", "delivered",

@@ -426,6 +426,11 @@ class PathBank:
         i0 = path_index * self.kmax + k
         return np.where(inside, (self._z[i0 + 1] - self._z[i0]) / ds, 0.0)
 
+    @property
+    def search_stride(self) -> int:
+        """Sample stride of :meth:`closest_arc_length`'s global search (<= 2048 per path)."""
+        return max(1, int(np.ceil(self.kmax / 2048)))
+
     def closest_arc_length(self, path_index: np.ndarray, xy: np.ndarray) -> np.ndarray:
         """Arc length of the point of each path closest to ``xy`` (..., 2), clamped to the path.
 
@@ -435,7 +440,7 @@ class PathBank:
         path_index = np.asarray(path_index, dtype=np.intp)
         q = np.asarray(xy, dtype=float)
         flat_idx, flat_q = path_index.ravel(), q.reshape(-1, 2)
-        stride = max(1, int(np.ceil(self.kmax / 2048)))
+        stride = self.search_stride
         grid = np.arange(0, self.kmax, stride)
         best = np.empty(flat_idx.shape[0])
         for p in np.unique(flat_idx):  # one vectorised search per distinct path

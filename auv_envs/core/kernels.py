@@ -262,6 +262,35 @@ if HAVE_NUMBA:
 
         return observe_kernel
 
+    @_jit
+    def closest_arc_length_kernel(tab, kmax, ds, nsamp, lengths, pidx, q, stride, out):
+        """``PathBank.closest_arc_length`` (the same arithmetic): for each point ``q[i]`` (x, y)
+        the arc length of path ``pidx[i]`` closest to it, clamped to the path, into ``out``:
+        the best sample of a grid of every ``stride``-th one, then 8 Newton iterations on
+        ``T . (q - P(s)) = 0`` with steps bounded by the grid spacing."""
+        for i in range(pidx.shape[0]):
+            p = pidx[i]
+            qx, qy = q[i, 0], q[i, 1]
+            best, best_g = math.inf, 0
+            for g in range(0, kmax, stride):
+                dx = qx - tab[0, p * kmax + g]
+                dy = qy - tab[1, p * kmax + g]
+                d2 = dx * dx + dy * dy
+                if d2 < best:
+                    best, best_g = d2, g
+            s = min(best_g * ds[p], lengths[p])
+            lim = stride * ds[p]
+            for _ in range(8):
+                x, y, _z, psi, c = _lookup(tab, kmax, ds, nsamp, lengths, p, s)
+                dx, dy = qx - x, qy - y
+                cp, sp = math.cos(psi), math.sin(psi)
+                se = cp * dx + sp * dy
+                ye = -sp * dx + cp * dy
+                denom = max(1.0 - c * ye, 0.1)
+                step = min(max(se / denom, -lim), lim)
+                s = min(max(s + step, 0.0), lengths[p])
+            out[i] = s
+
     step_serial = _make_step(False)
     step_parallel = _make_step(True)
     observe_serial = _make_observe(False)

@@ -225,16 +225,30 @@ class Simulator:
         x[..., st.X : st.Z + 1] = pos
         x[..., st.PSI] = wrap_angle(heading)
         x[..., st.U] = np.maximum(start.speed_mps + start.speed_noise_mps * noise[..., 3], 0.0)
-        x[..., st.S] = self.bank.closest_arc_length(pidx, pos[..., :2])
-        self.state[mask] = x
-        self.time_s[mask] = 0.0
-        self.step_count[mask] = 0
-        self.last_command[mask] = 0.0
+        x[..., st.S] = self._closest_arc_length(pidx, pos[..., :2])
+        rows = np.flatnonzero(mask)  # indices: cheaper than the mask for a few of many envs
+        self.state[rows] = x
+        self.time_s[rows] = 0.0
+        self.step_count[rows] = 0
+        self.last_command[rows] = 0.0
         self.current.reset(mask, self.rng.view(mask))
         if self.channel is not None:
             self.channel.reset(mask)
         self._obs = None
         self._obs_ready = False
+
+    def _closest_arc_length(self, pidx: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        """``bank.closest_arc_length`` (compiled on the Numba backend: the same arithmetic)."""
+        if self.backend != "numba":
+            return self.bank.closest_arc_length(pidx, xy)
+        b = self.bank
+        flat_idx = np.ascontiguousarray(pidx, dtype=np.intp).reshape(-1)
+        out = np.empty(flat_idx.shape[0])
+        kernels.closest_arc_length_kernel(
+            self._tables, b.kmax, b.ds, b.n_samples, b.lengths, flat_idx,
+            np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2), b.search_stride, out,
+        )  # fmt: skip
+        return out.reshape(pidx.shape)
 
     # ------------------------------------------------------------------- step
     def check_command(self, command: np.ndarray) -> np.ndarray:

@@ -17,7 +17,10 @@
    grounding / collision where they terminate) and ``truncated`` (``max_steps``).
 
 Each stage is the batched kernel the unfused path calls (the same code, so the same values bit for
-bit); above ``PARALLEL_THRESHOLD`` vehicles the ``prange`` twins run. What stays in Python per
+bit). Batches of at least ``PARALLEL_THRESHOLD`` vehicles take :func:`threaded_step` instead: the
+same stages with the ``prange`` twins (envs spread over the Numba threads), called in sequence
+from Python (there the calls cost nothing beside the work; a cached kernel that calls ``prange``
+kernels crashes when Numba loads it from its cache, numba issue 8578). What stays in Python per
 step is only what needs NumPy's or the caller's objects: the action check (one small kernel), the
 transmit decision, the channel's random draws and message quantisation (which come before the
 physics and do not depend on it), the ocean current's update (after, as in
@@ -43,14 +46,17 @@ from auv_envs.tasks.actions import check_actions
 from auv_envs.tasks.coverage import _update_kernel, _update_parallel
 from auv_envs.tasks.observations import AGE_BOUND, AGE_SCALE, _age_reference_s
 
-__all__ = ["FusedStep", "fused_unsupported_reason", "fused_step"]
+__all__ = ["FusedStep", "fused_step", "fused_unsupported_reason", "threaded_step"]
 
 if tk.HAVE_NUMBA:
     import numba
 
     @numba.njit(cache=True, nogil=True)
-    def fused_step(parallel, dyn, chan, obsv, own, shared, form, cov, terms, done):
-        """The batch's step (module docstring); every output is written in place."""
+    def fused_step(dyn, chan, obsv, own, shared, form, cov, terms, done):
+        """The batch's step (module docstring) by the serial kernels; every output is written
+        in place. (It calls no ``prange`` kernel: a cached function that does crashes when
+        loaded from Numba's cache, numba issue 8578; the threaded step is
+        :func:`threaded_step`.)"""
         # 1. dynamics (positions at the start kept for the channel)
         state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp, lengths, nsub = dyn
         E, V = state.shape[0], state.shape[1]
@@ -61,12 +67,8 @@ if tk.HAVE_NUMBA:
                 if has_ch:
                     for k in range(3):
                         sent_from[e, v, k] = state[e, v, k]
-        if parallel:
-            ck.step_parallel(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds,
-                             nsamp, lengths, nsub)  # fmt: skip
-        else:
-            ck.step_serial(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds,
-                           nsamp, lengths, nsub)  # fmt: skip
+        ck.step_serial(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds,
+                       nsamp, lengths, nsub)  # fmt: skip
         # 2. channel
         if has_ch:
             (_, _, _, t, tx, decoded, draws, lcode, cprm, tokens, bits_sent, dropped, sent_count,
@@ -78,20 +80,12 @@ if tk.HAVE_NUMBA:
                             dark_lost)  # fmt: skip
         # 3. observables
         lat, psi_start, pipe_idx, k1, ob = obsv
-        if parallel:
-            ck.observe_parallel(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp,
-                                lengths, ob)  # fmt: skip
-        else:
-            ck.observe_serial(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp,
-                              lengths, ob)  # fmt: skip
+        ck.observe_serial(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp,
+                          lengths, ob)  # fmt: skip
         # 4. observations
         otab, olen, ods, onsamp, okmax, preview, v_lead, inv, low, high, obs = own
-        if parallel:
-            tk.own_observation_parallel(state, ob, otab, olen, ods, onsamp, okmax, pidx, preview,
-                                        v_lead, inv, low, high, obs)  # fmt: skip
-        else:
-            tk.own_observation(state, ob, otab, olen, ods, onsamp, okmax, pidx, preview, v_lead,
-                               inv, low, high, obs)  # fmt: skip
+        tk.own_observation(state, ob, otab, olen, ods, onsamp, okmax, pidx, preview, v_lead,
+                           inv, low, high, obs)  # fmt: skip
         has_shared, ref, val, t_new, others, msg_scale, lane, own_dim = shared
         if has_shared:
             tk.shared_observation(ref, val, t_new, others, msg_scale, AGE_SCALE, AGE_BOUND, lane,
@@ -118,14 +112,9 @@ if tk.HAVE_NUMBA:
         psi = state[:, :, 3]
         sigma = ob[:, :, 10]
         along = ob[:, :, 3]
-        if parallel:
-            _update_parallel(seen, q, psi, sigma, along, pipe_idx, bin_xyz, stride, pad, window,
-                             n_bins, bins_env, width, reach, axis_h, axis_z, cos2, range2,
-                             hits)  # fmt: skip
-        else:
-            _update_kernel(seen, q, psi, sigma, along, pipe_idx, bin_xyz, stride, pad, window,
-                           n_bins, bins_env, width, reach, axis_h, axis_z, cos2, range2,
-                           hits)  # fmt: skip
+        _update_kernel(seen, q, psi, sigma, along, pipe_idx, bin_xyz, stride, pad, window,
+                       n_bins, bins_env, width, reach, axis_h, axis_z, cos2, range2,
+                       hits)  # fmt: skip
         # 7. safety, failures, reward terms
         (cos_e, ptab, pkmax, pds, pnsamp, plengths, slope, coll_d, near_d, span, lost_d,
          prog_scale, act, ncmd, bits, bits_scale, codes, stacked, fout, bout) = terms  # fmt: skip
@@ -136,16 +125,10 @@ if tk.HAVE_NUMBA:
             for e in range(E):
                 for v in range(V):
                     bits[e, v] = chan[10][e, v]
-        if parallel:
-            tk.terms_parallel(ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx,
-                              lat, slope, coll_d, near_d, span, lost_d, v_lead, prog_scale,
-                              s_prev, True, act, ncmd, bits, bits_scale, delta, dist, codes,
-                              stacked, fout, bout)  # fmt: skip
-        else:
-            tk.terms_serial(ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat,
-                            slope, coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev,
-                            True, act, ncmd, bits, bits_scale, delta, dist, codes, stacked, fout,
-                            bout)  # fmt: skip
+        tk.terms_serial(ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat,
+                        slope, coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev,
+                        True, act, ncmd, bits, bits_scale, delta, dist, codes, stacked, fout,
+                        bout)  # fmt: skip
         # 8. episode ends
         step_count, max_steps, on_ground, on_coll, terminated, truncated, end = done
         for e in range(E):
@@ -162,6 +145,96 @@ if tk.HAVE_NUMBA:
 
 else:  # pragma: no cover - exercised on machines without numba
     fused_step = None
+
+
+def threaded_step(dyn, chan, obsv, own, shared, form, cov, terms, done) -> None:
+    """:func:`fused_step` for batches of at least ``PARALLEL_THRESHOLD`` vehicles: the same
+    stages in the same order with the ``prange`` kernels (envs over the Numba threads), called
+    from here (at that size the calls cost nothing beside the work), the glue in NumPy (the
+    same values)."""
+    state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp, lengths, nsub = dyn
+    E = state.shape[0]
+    has_ch, sent_from, s_prev = chan[0], chan[1], chan[2]
+    s_prev[...] = state[..., 8]
+    if has_ch:
+        sent_from[...] = state[..., 0:3]
+    ck.step_parallel(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp,
+                     lengths, nsub)  # fmt: skip
+    if has_ch:
+        _channel_kernel(chan[3], dt, sent_from, *chan[4:])
+    lat, psi_start, pipe_idx, k1, ob = obsv
+    ck.observe_parallel(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp, lengths,
+                        ob)  # fmt: skip
+    otab, olen, ods, onsamp, okmax, preview, v_lead, inv, low, high, obs = own
+    tk.own_observation_parallel(state, ob, otab, olen, ods, onsamp, okmax, pidx, preview, v_lead,
+                                inv, low, high, obs)  # fmt: skip
+    has_shared, ref, val, t_new, others, msg_scale, lane, own_dim = shared
+    if has_shared:
+        tk.shared_observation(ref, val, t_new, others, msg_scale, AGE_SCALE, AGE_BOUND, lane,
+                              own_dim, obs)  # fmt: skip
+    (has_form, l0, lat_d, alt, psi0, ftab, flen, fds, fnsamp, fkmax, delta, dist, slot, leader,
+     failed, sigma_lead) = form  # fmt: skip
+    rows = np.arange(E)
+    s1 = ob[rows, leader, 10]
+    if has_form:
+        sigma_lead[...] = s1
+        slot[...] = np.nan
+        tk.formation(sigma_lead, pipe_idx, state, l0, lat_d, alt, psi0, ftab, flen, fds, fnsamp,
+                     fkmax, delta, dist, slot, leader, failed)  # fmt: skip
+    seen, sigma_lo, sigma_hi = cov[:3]
+    np.minimum(sigma_lo, s1, out=sigma_lo)
+    np.maximum(sigma_hi, s1, out=sigma_hi)
+    _update_parallel(seen, state[:, :, 0:3], state[:, :, 3], ob[:, :, 10], ob[:, :, 3], pipe_idx,
+                     *cov[3:])  # fmt: skip
+    (cos_e, ptab, pkmax, pds, pnsamp, plengths, slope, coll_d, near_d, span, lost_d, prog_scale,
+     act, ncmd, bits, bits_scale, codes, stacked, fout, bout) = terms  # fmt: skip
+    np.cos(ob[:, :, 5], out=cos_e)
+    if has_ch:
+        bits[...] = chan[10]
+    tk.terms_parallel(ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat, slope,
+                      coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev, True, act, ncmd,
+                      bits, bits_scale, delta, dist, codes, stacked, fout, bout)  # fmt: skip
+    step_count, max_steps, on_ground, on_coll, terminated, truncated, end = done
+    end[...] = state[rows, leader, 8] >= lengths[pidx[rows, leader]]
+    term = end | bout[2].any(axis=1)
+    if on_ground:
+        term |= bout[0].any(axis=1)
+    if on_coll:
+        term |= bout[1].any(axis=1)
+    terminated[...] = term
+    truncated[...] = step_count >= max_steps
+
+
+def _drop_stale_cache() -> None:
+    """Numba's on-disk cache of :func:`fused_step` is keyed by this file only, while the
+    kernels it calls live in other modules: when any of those files changed since the cache
+    was written, the cached machine code would call the old kernels (a crash). Flush it then;
+    the stamp of the callees' files is kept beside the cache."""
+    import os
+
+    from auv_envs.core import channel
+    from auv_envs.tasks import coverage
+
+    try:
+        files = (ck.__file__, tk.__file__, channel.__file__, coverage.__file__, __file__)
+        stamp = repr([(os.stat(f).st_mtime_ns, os.stat(f).st_size) for f in files])
+        cache = fused_step._cache
+        path = os.path.join(cache.cache_path, "fused_step.callees")
+        try:
+            with open(path) as fh:
+                old = fh.read()
+        except OSError:
+            old = None
+        if old != stamp:
+            cache.flush()
+            with open(path, "w") as fh:
+                fh.write(stamp)
+    except (OSError, AttributeError):  # no writable cache (then Numba compiles afresh)
+        pass
+
+
+if fused_step is not None:
+    _drop_stale_cache()
 
 
 def fused_unsupported_reason(task) -> str | None:
@@ -184,13 +257,12 @@ class FusedStep:
 
     def __init__(self, task):
         self.task = task
-        sim = task.sim
         E, V = task.num_envs, task.n_agents
         self.parallel = E * V >= ck.PARALLEL_THRESHOLD
-        am, model = task.action_map, sim.model
+        am = task.action_map
         self._ncmd = am.command_dim
-        self._act_static = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (
-            am.centre, am.half_range, model.command_low, model.command_high))  # fmt: skip
+        self._act_map = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (
+            am.centre, am.half_range))  # fmt: skip
         self._sent_from = np.zeros((E, V, 3))
         self._s_prev = np.zeros((E, V))
         self._leader0 = np.zeros(E, dtype=np.intp)
@@ -223,11 +295,6 @@ class FusedStep:
         self._no_channel = (False, self._sent_from, self._s_prev, z2[:, 0], zb2, z2, _NO_DRAWS,
                             0, np.zeros(18), z2, z2, zb2, zi2, zi2, z2, z3, z3, z3, z3, z3, z3,
                             zb3, zi3, zi3, zi3, zi3.astype(np.int8), zi3)  # fmt: skip
-        pb = sim.pipeline_bank
-        self._terms_static = (task._ptab, pb.kmax, pb.ds, pb.n_samples, pb.lengths,
-                              float(task._slope), task.collision_distance_m,
-                              task.near_miss_distance_m, task._span, task.lost_distance_m,
-                              task._progress_scale)  # fmt: skip
 
     def prepare_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
         """``(a, command)``: the actions checked (:func:`~auv_envs.tasks.actions.check_actions`'s
@@ -241,7 +308,10 @@ class FusedStep:
             check_actions(actions, task._action_shape, task.agent_names)  # raises
         out = np.empty(a.shape)
         command = np.empty(a.shape[:2] + (self._ncmd,))
-        bad = tk.prepare_actions(a, *self._act_static, out, command)
+        model = task.sim.model  # its limits read at every step, as Simulator.step does
+        low = np.ascontiguousarray(model.command_low, dtype=np.float64)
+        high = np.ascontiguousarray(model.command_high, dtype=np.float64)
+        bad = tk.prepare_actions(a, *self._act_map, low, high, out, command)
         if bad >= 0:
             check_actions(actions, task._action_shape, task.agent_names)  # raises
         return out, command
@@ -321,8 +391,12 @@ class FusedStep:
         bout = np.empty((4, E, V), dtype=bool)
         bits = np.zeros((E, V))
         cos_e = np.empty((E, V))
-        terms = (cos_e,) + self._terms_static + (a, task._cmd_dim, bits, task._bits_scale,
-                                                 task._codes, stacked, fout, bout)  # fmt: skip
+        pb = sim.pipeline_bank  # the task's thresholds read at every step, as unfused
+        terms = (cos_e, task._ptab, pb.kmax, pb.ds, pb.n_samples, pb.lengths, float(task._slope),
+                 float(task.collision_distance_m), float(task.near_miss_distance_m),
+                 float(task._span), float(task.lost_distance_m), float(task._progress_scale), a,
+                 task._cmd_dim, bits, task._bits_scale, task._codes, stacked, fout,
+                 bout)  # fmt: skip
         sim.step_count += 1  # Simulator.step's increment (in place), read by the truncation
         step_count = sim.step_count
         terminated = np.empty(E, dtype=bool)
@@ -330,7 +404,8 @@ class FusedStep:
         end = np.empty(E, dtype=bool)
         done = (step_count, task.max_steps, task.terminate_on_grounding,
                 task.terminate_on_collision, terminated, truncated, end)  # fmt: skip
-        fused_step(self.parallel, dyn, chan, obsv, own, shared, form, cov, terms, done)
+        run = threaded_step if self.parallel else fused_step
+        run(dyn, chan, obsv, own, shared, form, cov, terms, done)
         # the simulator's bookkeeping (Simulator.step's, in its order)
         sim.last_command = command
         if not sim.current._constant:
