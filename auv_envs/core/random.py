@@ -52,8 +52,12 @@ class BatchedRandom:
         self.counters[idx] = 0
 
     def _indices(self, mask: np.ndarray | None) -> np.ndarray:
+        """Env indices of ``mask``: None (all), a bool mask ``(num_envs,)``, or already an
+        integer index array (used as it is)."""
         if mask is None:
             return np.arange(self.num_envs)
+        if isinstance(mask, np.ndarray) and mask.dtype.kind in "iu":
+            return mask
         return np.flatnonzero(np.asarray(mask, dtype=bool))
 
     def _bits(self, tail: tuple[int, ...], idx: np.ndarray) -> np.ndarray:

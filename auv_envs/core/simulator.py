@@ -195,27 +195,29 @@ class Simulator:
         mask = np.ones(E, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         if mask.shape != (E,):
             raise ValueError(f"mask must have shape ({E},), got {mask.shape}")
-        n = int(mask.sum())
+        rows = np.flatnonzero(mask)  # indices: cheaper than the mask for a few of many envs
+        n = rows.shape[0]
         if n == 0:
             return
         if seeds is not None:
-            self.rng.seed(seeds, mask)
+            self.rng.seed(seeds, rows)
         start = self.config.start
         if len(self.pipelines) > 1:
-            choice = np.floor(self.rng.uniform((), mask) * len(self.pipelines)).astype(np.intp)
-            self.pipeline_index[mask] = choice
-        self.path_index[mask] = self.pipeline_index[mask, None] * V + np.arange(V)
-        pidx = self.path_index[mask]
-        noise = self.rng.uniform((V, 4), mask) * 2.0 - 1.0  # (n, V, 4) in [-1, 1)
+            choice = np.floor(self.rng.uniform((), rows) * len(self.pipelines)).astype(np.intp)
+            self.pipeline_index[rows] = choice
+        pipe = self.pipeline_index[rows]
+        self.path_index[rows] = pipe[:, None] * V + np.arange(V)
+        pidx = self.path_index[rows]
+        noise = self.rng.uniform((V, 4), rows) * 2.0 - 1.0  # (n, V, 4) in [-1, 1)
         x = np.zeros((n, V, st.STATE_DIM))
         if start.positions_m is not None:
             pos = np.broadcast_to(np.asarray(start.positions_m), (n, V, 3)).copy()
             heading = np.broadcast_to(np.asarray(start.headings_rad, dtype=float), (n, V)).copy()
         else:
             sigma = start.arc_length_m - self.along_track_offsets  # leader-path arc length
-            base = self.pipeline_bank.lookup(self.pipeline_index[mask, None], sigma[None, :])
+            base = self.pipeline_bank.lookup(pipe[:, None], sigma[None, :])
             s_own = sigma - self.lateral_offsets * (
-                base.psi - self.pipeline_bank.psi_start[self.pipeline_index[mask], None]
+                base.psi - self.pipeline_bank.psi_start[pipe, None]
             )
             pt = self.bank.lookup(pidx, np.broadcast_to(s_own, (n, V)))
             pos = np.stack([pt.x, pt.y, pt.z], axis=-1)
@@ -226,12 +228,11 @@ class Simulator:
         x[..., st.PSI] = wrap_angle(heading)
         x[..., st.U] = np.maximum(start.speed_mps + start.speed_noise_mps * noise[..., 3], 0.0)
         x[..., st.S] = self._closest_arc_length(pidx, pos[..., :2])
-        rows = np.flatnonzero(mask)  # indices: cheaper than the mask for a few of many envs
         self.state[rows] = x
         self.time_s[rows] = 0.0
         self.step_count[rows] = 0
         self.last_command[rows] = 0.0
-        self.current.reset(mask, self.rng.view(mask))
+        self.current.reset(mask, self.rng.view(rows))
         if self.channel is not None:
             self.channel.reset(mask)
         self._obs = None

@@ -238,8 +238,9 @@ class CoverageTracker:
         m = np.asarray(mask, dtype=bool)
         if m.shape != (E,):
             raise ValueError(f"mask must have shape ({E},), got {m.shape}")
-        self._seen[m] = False
-        self._sigma_lo[m], self._sigma_hi[m] = np.inf, -np.inf
+        rows = np.flatnonzero(m)  # indices: cheaper than the mask for a few of many envs
+        self._seen[rows] = False
+        self._sigma_lo[rows], self._sigma_hi[rows] = np.inf, -np.inf
 
     def camera_axes(self, headings_rad: np.ndarray) -> np.ndarray:
         """Unit optical axes (num_envs, n_vehicles, 3) (x east, y north, z down) for yaws

@@ -83,7 +83,7 @@ class FormationTask(BaseTask):
         self._frozen = np.zeros((self.num_envs, self.sim.state.shape[-1]))
 
     def _on_reset(self, mask) -> None:
-        m = slice(None) if mask is None else np.asarray(mask, dtype=bool)
+        m = slice(None) if mask is None else np.flatnonzero(np.asarray(mask, dtype=bool))
         self.leader[m] = 0
         self.failed[m] = False
         self._failed_at[m] = np.inf
