@@ -160,6 +160,10 @@ def test_bad_actions():
         env.step(dict(good, follower_2=np.array([0.0, np.nan, 0.0])))
     with pytest.raises(TypeError):
         env.step([np.zeros(3)] * 3)
+    # not real numbers: a clear error naming the agent, not NumPy's silent cast
+    for bad in (np.zeros(3, complex), np.full(3, "0.5"), "fast", [0.0, None, 0.0], {"x": 1}):
+        with pytest.raises(ValueError, match="action of 'leader_0' must be numeric"):
+            env.step(dict(good, leader_0=bad))
 
 
 @pytest.mark.parametrize(

@@ -131,6 +131,9 @@ def test_bad_actions_and_clipping():
     for bad in (np.zeros(3), np.zeros((1, 2)), np.array([np.nan, 0.0]), np.array([0, np.inf])):
         with pytest.raises(ValueError):
             env.step(bad)
+    for bad in (np.zeros(2, complex), np.array(["0.5", "0.1"]), [0.1, [0.2, 0.3]], [None, 0.0]):
+        with pytest.raises(ValueError, match="action must be numeric"):
+            env.step(bad)
     env.reset(seed=0)
     o1 = env.step(np.array([5.0, -7.0]))[0]
     env.reset(seed=0)

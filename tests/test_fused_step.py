@@ -169,8 +169,10 @@ def test_bad_actions_raise_the_same_errors(fused) -> None:
         task.step(a)
     with pytest.raises(ValueError, match="must have shape"):
         task.step(np.zeros((2, task.n_agents)))
-    with pytest.raises(ValueError, match="must be numeric"):
-        task.step("fast")
+    for bad in ("fast", np.full(a.shape, "0.5"), a.astype(complex), np.full(a.shape, None),
+                np.ma.masked_array(a, mask=a == 0), np.zeros(a.shape, "m8[s]")):  # fmt: skip
+        with pytest.raises(ValueError, match="must (be numeric|not be a masked)"):
+            task.step(bad)
     # finite values out of range are clipped, as documented: the same step as at the bounds
     twin = _make("formation", 2, fused)
     twin.reset(seeds=np.arange(2))
@@ -178,3 +180,24 @@ def test_bad_actions_raise_the_same_errors(fused) -> None:
     out, ref = task.step(big), twin.step(np.ones_like(big))
     for u, w in zip(out, ref, strict=True):
         _equal(u, w)
+
+
+@pytest.mark.parametrize("max_steps", [10**20, float("inf"), np.int32(40), 40.0])
+def test_settings_of_any_numeric_type_step_alike(max_steps) -> None:
+    """The task's settings read at every step (max_steps, termination flags) may be of any
+    numeric type the stage-by-stage step accepts: the fused step gives the same."""
+    runs = []
+    for fused in (True, False):
+        task = _make("formation", 2, fused)
+        task.reset(seeds=np.arange(2))
+        task.max_steps, task.terminate_on_collision = max_steps, 1
+        rng = np.random.default_rng(0)
+        runs.append(
+            [
+                tuple(map(_copy, task.step(rng.uniform(-1, 1, (2, 3, task.act_dim)))))
+                for _ in range(50)
+            ]
+        )
+    for x, y in zip(*runs, strict=True):
+        for u, w in zip(x, y, strict=True):
+            _equal(u, w)

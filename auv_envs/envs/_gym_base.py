@@ -13,6 +13,7 @@ from auv_envs.envs._common import (
     draw_seed,
     infos_per_agent,
 )
+from auv_envs.tasks.actions import as_float_array
 
 
 class TaskEnv(RenderMixin, gym.Env):
@@ -54,7 +55,7 @@ class TaskEnv(RenderMixin, gym.Env):
         return obs[0, 0], info
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64)
+        a = as_float_array(action, "action")
         if a.shape != self._act_shape:
             raise ValueError(f"action must have shape {self._act_shape}, got {a.shape}")
         obs, rewards, terminated, truncated, infos = self.task.step(a[None, None])

@@ -102,6 +102,7 @@ from auv_envs.envs._common import (
     draw_seed,
     infos_per_agent,
 )
+from auv_envs.tasks.actions import as_float_array
 from auv_envs.tasks.formation import FormationTask
 from auv_envs.tasks.options import FormationOptions
 
@@ -198,7 +199,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
             )
         buf = self._actions
         for a, i in self._index.items():
-            act = np.asarray(actions[a], dtype=np.float64)
+            act = as_float_array(actions[a], f"action of {a!r}")
             if act.shape != self._act_shape:
                 raise ValueError(
                     f"action of {a!r} must have shape {self._act_shape}, got {act.shape}"

@@ -17,7 +17,9 @@ The map of a motion component is ``c = centre + a * half_range`` with ``centre =
 and ``half_range = (high - low)/2`` of the model's actuator limits; :meth:`ActionMap.to_normalised`
 is its exact inverse (used by :class:`agents.AnalyticPolicy`). Finite out-of-range actions are
 clipped to ``[-1, 1]`` (documented saturation, not an error); a wrong shape or a non-finite entry
-raises ``ValueError``.
+raises ``ValueError``, and so does anything that is not an array of real numbers (booleans,
+integers and floats are; complex numbers, strings, bytes, dates, durations, ``None``, Python
+integers beyond int64 and partly masked arrays are not: :func:`as_float_array`).
 """
 
 from __future__ import annotations
@@ -26,7 +28,25 @@ import numpy as np
 
 from auv_envs.core.vehicles import VehicleModel
 
-__all__ = ["ActionMap", "check_actions"]
+__all__ = ["ActionMap", "as_float_array", "check_actions"]
+
+
+def as_float_array(x, what: str = "actions") -> np.ndarray:
+    """``x`` as a float64 array when it holds real numbers (bool, integer or float dtype, any
+    nesting of sequences of them); ``ValueError`` naming ``what`` otherwise (complex, strings,
+    bytes, datetimes, timedeltas, objects such as ``None`` or ``Decimal``, ragged nestings,
+    partly masked arrays), instead of NumPy's silent casts (complex to real, ``"0.5"`` to
+    0.5, a mask dropped)."""
+    if isinstance(x, np.ma.MaskedArray) and np.ma.is_masked(x):
+        raise ValueError(f"{what} must not be a masked array with masked entries")
+    try:
+        arr = np.asarray(x)
+    except (TypeError, ValueError):  # ragged nestings
+        arr = None
+    if arr is None or arr.dtype.kind not in "biuf":
+        kind = type(x).__name__ if arr is None else f"dtype {arr.dtype}"
+        raise ValueError(f"{what} must be numeric (real numbers: bool, int or float), got {kind}")
+    return arr.astype(np.float64, copy=False)
 
 
 def check_actions(actions: np.ndarray, shape: tuple[int, ...], names=None) -> np.ndarray:
@@ -34,10 +54,7 @@ def check_actions(actions: np.ndarray, shape: tuple[int, ...], names=None) -> np
 
     ``names`` (optional, one per agent on axis 1) makes the non-finite message name the agent.
     """
-    try:
-        a = np.asarray(actions, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"actions must be numeric with shape {shape}, got {actions!r}") from None
+    a = as_float_array(actions)
     if a.shape != shape:
         raise ValueError(
             f"actions must have shape {shape} (num_envs, n_agents, act_dim), got {a.shape}"

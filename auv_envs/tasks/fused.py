@@ -42,7 +42,7 @@ from auv_envs.core import kernels as ck
 from auv_envs.core import state as st
 from auv_envs.core.channel import _NO_DRAWS, _channel_kernel, quantize
 from auv_envs.tasks import kernels as tk
-from auv_envs.tasks.actions import check_actions
+from auv_envs.tasks.actions import as_float_array, check_actions
 from auv_envs.tasks.coverage import _update_kernel, _update_parallel
 from auv_envs.tasks.observations import AGE_BOUND, AGE_SCALE, _age_reference_s
 
@@ -86,9 +86,9 @@ if tk.HAVE_NUMBA:
         otab, olen, ods, onsamp, okmax, preview, v_lead, inv, low, high, obs = own
         tk.own_observation(state, ob, otab, olen, ods, onsamp, okmax, pidx, preview, v_lead,
                            inv, low, high, obs)  # fmt: skip
-        has_shared, ref, val, t_new, others, msg_scale, lane, own_dim = shared
+        has_shared, ref, val, t_new, others, msg_scale, age_scale, age_bound, lane, own_dim = shared
         if has_shared:
-            tk.shared_observation(ref, val, t_new, others, msg_scale, AGE_SCALE, AGE_BOUND, lane,
+            tk.shared_observation(ref, val, t_new, others, msg_scale, age_scale, age_bound, lane,
                                   own_dim, obs)  # fmt: skip
         # 5. formation
         (has_form, l0, lat_d, alt, psi0, ftab, flen, fds, fnsamp, fkmax, delta, dist, slot,
@@ -168,9 +168,9 @@ def threaded_step(dyn, chan, obsv, own, shared, form, cov, terms, done) -> None:
     otab, olen, ods, onsamp, okmax, preview, v_lead, inv, low, high, obs = own
     tk.own_observation_parallel(state, ob, otab, olen, ods, onsamp, okmax, pidx, preview, v_lead,
                                 inv, low, high, obs)  # fmt: skip
-    has_shared, ref, val, t_new, others, msg_scale, lane, own_dim = shared
+    has_shared, ref, val, t_new, others, msg_scale, age_scale, age_bound, lane, own_dim = shared
     if has_shared:
-        tk.shared_observation(ref, val, t_new, others, msg_scale, AGE_SCALE, AGE_BOUND, lane,
+        tk.shared_observation(ref, val, t_new, others, msg_scale, age_scale, age_bound, lane,
                               own_dim, obs)  # fmt: skip
     (has_form, l0, lat_d, alt, psi0, ftab, flen, fds, fnsamp, fkmax, delta, dist, slot, leader,
      failed, sigma_lead) = form  # fmt: skip
@@ -213,10 +213,11 @@ def _drop_stale_cache() -> None:
     import os
 
     from auv_envs.core import channel
-    from auv_envs.tasks import coverage
+    from auv_envs.tasks import coverage, observations
 
     try:
-        files = (ck.__file__, tk.__file__, channel.__file__, coverage.__file__, __file__)
+        files = (ck.__file__, tk.__file__, channel.__file__, coverage.__file__,
+                 observations.__file__, __file__)  # fmt: skip
         stamp = repr([(os.stat(f).st_mtime_ns, os.stat(f).st_size) for f in files])
         cache = fused_step._cache
         path = os.path.join(cache.cache_path, "fused_step.callees")
@@ -300,11 +301,11 @@ class FusedStep:
         """``(a, command)``: the actions checked (:func:`~auv_envs.tasks.actions.check_actions`'s
         errors), clipped into [-1, 1], and their saturated physical commands."""
         task = self.task
-        try:
-            a = np.ascontiguousarray(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            a = None
-        if a is None or a.shape != task._action_shape:
+        if isinstance(actions, np.ndarray) and actions.dtype == np.float64:
+            a = np.ascontiguousarray(actions)  # the common case, no checks of the dtype
+        else:
+            a = np.ascontiguousarray(as_float_array(actions))
+        if a.shape != task._action_shape:
             check_actions(actions, task._action_shape, task.agent_names)  # raises
         out = np.empty(a.shape)
         command = np.empty(a.shape[:2] + (self._ncmd,))
@@ -350,6 +351,7 @@ class FusedStep:
         sim = task.sim
         E, V = task.num_envs, task.n_agents
         b = sim.bank
+        counters = sim.rng.counters.copy()  # the channel's draws are undone if the call fails
         if sim.channel is not None:
             if message is None:
                 values = sim.observables_buffer()[..., 10]  # sigma at the start of the step
@@ -359,8 +361,8 @@ class FusedStep:
         else:
             chan = self._channel_args(None, None)
         dyn = (sim.state, command, sim.current.velocity(), sim.path_index, sim._params,
-               sim._code, sim._integ, float(sim.config.dt_s), sim._tables, b.kmax, b.ds,
-               b.n_samples, b.lengths, sim.n_substeps)  # fmt: skip
+               int(sim._code), int(sim._integ), float(sim.config.dt_s), sim._tables, int(b.kmax),
+               b.ds, b.n_samples, b.lengths, int(sim.n_substeps))  # fmt: skip
         ob = np.empty((E, V, len(ck.OBS_FIELDS)))
         obsv = (sim.lateral_offsets, sim.pipeline_bank.psi_start, sim.pipeline_index,
                 float(sim.config.virtual_target_gain), ob)  # fmt: skip
@@ -371,10 +373,11 @@ class FusedStep:
         ch = sim.channel
         if self._has_shared:
             shared = (True, _age_reference_s(ch), ch.last_value, t_new, lay._others_c,
-                      float(lay.message_scale), lay._lane_c, lay.own_dim)  # fmt: skip
+                      float(lay.message_scale), AGE_SCALE, AGE_BOUND, lay._lane_c,
+                      int(lay.own_dim))  # fmt: skip
         else:  # not read (the shared stage is skipped): arrays of the same types
             z3 = np.zeros((E, V, V))
-            shared = (False, z3, z3, t_new, self._no_others, 1.0, self._no_lane, 0)
+            shared = (False, z3, z3, t_new, self._no_others, 1.0, 1.0, 1.0, self._no_lane, 0)
         delta = np.zeros((E, V))
         dist = np.zeros((E, V))
         slot = np.empty((E, V, 3)) if self._has_form else task.last_slot_xyz  # NaN-filled
@@ -392,20 +395,26 @@ class FusedStep:
         bits = np.zeros((E, V))
         cos_e = np.empty((E, V))
         pb = sim.pipeline_bank  # the task's thresholds read at every step, as unfused
-        terms = (cos_e, task._ptab, pb.kmax, pb.ds, pb.n_samples, pb.lengths, float(task._slope),
+        terms = (cos_e, task._ptab, int(pb.kmax), pb.ds, pb.n_samples, pb.lengths,
+                 float(task._slope),
                  float(task.collision_distance_m), float(task.near_miss_distance_m),
                  float(task._span), float(task.lost_distance_m), float(task._progress_scale), a,
-                 task._cmd_dim, bits, task._bits_scale, task._codes, stacked, fout,
+                 int(task._cmd_dim), bits, float(task._bits_scale), task._codes, stacked, fout,
                  bout)  # fmt: skip
-        sim.step_count += 1  # Simulator.step's increment (in place), read by the truncation
-        step_count = sim.step_count
+        step_count = sim.step_count + 1  # Simulator.step's increment, read by the truncation
         terminated = np.empty(E, dtype=bool)
         truncated = np.empty(E, dtype=bool)
         end = np.empty(E, dtype=bool)
-        done = (step_count, task.max_steps, task.terminate_on_grounding,
-                task.terminate_on_collision, terminated, truncated, end)  # fmt: skip
+        # the task's settings read at every step (as unfused), as the kernel's fixed types
+        done = (step_count, float(task.max_steps), bool(task.terminate_on_grounding),
+                bool(task.terminate_on_collision), terminated, truncated, end)  # fmt: skip
         run = threaded_step if self.parallel else fused_step
-        run(dyn, chan, obsv, own, shared, form, cov, terms, done)
+        try:
+            run(dyn, chan, obsv, own, shared, form, cov, terms, done)
+        except BaseException:
+            sim.rng.counters[...] = counters
+            raise
+        sim.step_count[...] = step_count  # in place, as Simulator.step
         # the simulator's bookkeeping (Simulator.step's, in its order)
         sim.last_command = command
         if not sim.current._constant:

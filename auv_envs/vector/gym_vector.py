@@ -83,6 +83,7 @@ from auv_envs.envs._common import (
     draw_seed,
     task_info_keys,
 )
+from auv_envs.tasks.actions import as_float_array
 
 __all__ = [
     "BatchedTaskCore",
@@ -161,13 +162,7 @@ class BatchedTaskCore:
     def check_actions(self, actions) -> np.ndarray:
         """``actions (N, act_dim)`` as float64 ``(N, 1, act_dim)``; ``ValueError`` otherwise."""
         shape = (self.num_envs, self.act_dim)
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"actions must be a numeric array of shape {shape} (num_envs, act_dim), "
-                f"got {type(actions).__name__}"
-            ) from None
+        a = as_float_array(actions, f"actions (an array of shape {shape}: num_envs, act_dim)")
         if a.shape != shape:
             raise ValueError(
                 f"actions must have shape {shape} (num_envs, act_dim = {self._action_names}), "
