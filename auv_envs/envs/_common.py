@@ -97,7 +97,7 @@ def infos_per_agent(
     fkeys, bkeys, fnames = plan
     e = env_index
     V = terms.shape[1]
-    cols = [np.array([infos[k] for k in fkeys])[:, e].T, terms[e]]  # (V, keys) blocks
+    cols = [np.array([infos[k][e] for k in fkeys]).T, terms[e]]  # (V, keys) blocks
     if "coverage" in infos:
         E = terms.shape[0]
         cols.append(np.broadcast_to(np.array([c[e] for c in coverage_columns(infos, E)]), (V,
@@ -105,7 +105,7 @@ def infos_per_agent(
     else:  # coverage_columns' zeros
         cols.append(np.zeros((V, len(COVERAGE_INFO_KEYS))))
     fblock = np.concatenate(cols, axis=1, dtype=np.float64)
-    bblock = np.array([infos[k] for k in bkeys], dtype=bool)[:, e].T  # (V, bool keys)
+    bblock = np.array([infos[k][e] for k in bkeys], dtype=bool).T  # (V, bool keys)
     out = {}
     for name, i in zip(names, indices, strict=True):
         row = dict(zip(fnames, fblock[i], strict=True))

@@ -50,6 +50,7 @@ from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import ActionMap, check_actions
 from auv_envs.tasks.coverage import CoverageTracker
 from auv_envs.tasks.fused import FusedStep, fused_unsupported_reason
+from auv_envs.tasks.infos import compiled_safety, info_dict, term_views
 from auv_envs.tasks.observations import (
     DEPTH_ERR_SCALE,
     DEPTH_SCALE,
@@ -96,26 +97,6 @@ INFO_KEYS = (
 def take_rows(infos: dict, rows: np.ndarray) -> dict:
     """The rows ``rows`` of batched task infos (nested dicts too), as new arrays."""
     return {k: take_rows(v, rows) if isinstance(v, dict) else v[rows] for k, v in infos.items()}
-
-
-def _info_dict(o, distance, bits, delta_s, slot_dist, lost, safety, extra, rewards, terms) -> dict:
-    """The batched infos of a step (module docstring), one layout for both reward paths."""
-    return {
-        "cross_track_error": o.y_e,
-        "along_track_error": o.s_e,
-        "heading_error": o.psi_e,
-        "depth_error": o.depth_error,
-        "speed": o.v_t,
-        "distance_to_target": distance,
-        "bits_sent": bits,
-        "formation_error": delta_s,
-        "slot_distance": slot_dist,
-        "lost": lost,
-        **safety,
-        **extra,
-        "reward": rewards,
-        "reward_terms": terms,
-    }
 
 
 class BaseTask:
@@ -437,14 +418,10 @@ class BaseTask:
             delta_s, slot_dist, self._codes, stacked, fout, bout,
         )  # fmt: skip
         rewards = stacked @ self.weights
-        terms = {n: stacked[..., k] for k, n in enumerate(self.term_names)}
-        lost = bout[2]
-        safety = {"altitude_m": fout[0], "grounded": bout[0]}
-        if V > 1:
-            safety["min_separation_m"] = fout[1]
-        safety["collision"] = bout[1]
-        infos = _info_dict(o, fout[2], bits, delta_s, slot_dist, lost, safety,
-                           self._extra_infos(rows), rewards, terms)  # fmt: skip
+        errors = (o.y_e, o.s_e, o.psi_e, o.depth_error, o.v_t)
+        infos = info_dict(errors, fout[2], bits, delta_s, slot_dist, bout[2],
+                          compiled_safety(fout, bout), self._extra_infos(rows), rewards,
+                          term_views(self.term_names, stacked))  # fmt: skip
         if rows is None:
             self.last_delta_s, self.last_slot_xyz = delta_s, slot_xyz
             self.last_terms = stacked
@@ -499,8 +476,9 @@ class BaseTask:
             terms["separation"] = -np.clip(closeness, 0.0, 1.0)
         stacked = np.stack([terms[n] for n in self.term_names], axis=-1)
         rewards = stacked @ self.weights
-        infos = _info_dict(o, distance, bits, delta_s, slot_dist, lost, safety,
-                           self._extra_infos(), rewards, terms)  # fmt: skip
+        errors = (o.y_e, o.s_e, o.psi_e, o.depth_error, o.v_t)
+        infos = info_dict(errors, distance, bits, delta_s, slot_dist, lost, safety,
+                          self._extra_infos(), rewards, terms)  # fmt: skip
         self.last_terms = stacked  # (E, V, n_terms) in term_names order
         return rewards, infos
 

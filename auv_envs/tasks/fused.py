@@ -44,9 +44,15 @@ from auv_envs.core.channel import _NO_DRAWS, _channel_kernel, quantize
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import as_float_array, check_actions
 from auv_envs.tasks.coverage import _update_kernel, _update_parallel
+from auv_envs.tasks.infos import compiled_safety, info_dict, term_views
 from auv_envs.tasks.observations import AGE_BOUND, AGE_SCALE, _age_reference_s
 
 __all__ = ["FusedStep", "fused_step", "fused_unsupported_reason", "threaded_step"]
+
+#: columns of the observables buffer (``kernels.OBS_FIELDS``) the Python side reads
+_V_T, _S_E, _Y_E, _PSI_E, _DEPTH, _SIGMA = (
+    ck.OBS_FIELDS.index(n) for n in ("v_t", "s_e", "y_e", "psi_e", "depth_error", "sigma")
+)
 
 if tk.HAVE_NUMBA:
     import numba
@@ -269,7 +275,6 @@ class FusedStep:
         self._leader0 = np.zeros(E, dtype=np.intp)
         self._no_failed = np.zeros((E, V), dtype=bool)
         self._sigma_lead = np.zeros(E)
-        self._zero_bits = np.zeros((E, V))
         lay = task.layout
         p = lay._paths
         self._own_static = (p.table, p.lengths, p.ds, p.n_samples, p.kmax, lay.preview_m,
@@ -354,7 +359,7 @@ class FusedStep:
         counters = sim.rng.counters.copy()  # the channel's draws are undone if the call fails
         if sim.channel is not None:
             if message is None:
-                values = sim.observables_buffer()[..., 10]  # sigma at the start of the step
+                values = sim.observables_buffer()[..., _SIGMA]  # at the start of the step
             else:
                 values = np.asarray(message, dtype=float)
             chan = self._channel_args(tx, values)
@@ -425,29 +430,12 @@ class FusedStep:
         if self._lane_only:
             obs[..., lay.own_dim :] = lay._lane
         obs = lay.add_fine(obs, sim, None, None)
-        # rewards and infos (BaseTask._rewards_compiled's layout)
+        # rewards and infos (the layout of auv_envs.tasks.infos)
         rewards = stacked @ task.weights
-        term_views = dict(zip(task.term_names, stacked.transpose(2, 0, 1), strict=True))
-        safety = {"altitude_m": fout[0], "grounded": bout[0]}
-        if V > 1:
-            safety["min_separation_m"] = fout[1]
-        safety["collision"] = bout[1]
-        infos = {
-            "cross_track_error": ob[..., 4],
-            "along_track_error": ob[..., 3],
-            "heading_error": ob[..., 5],
-            "depth_error": ob[..., 6],
-            "speed": ob[..., 0],
-            "distance_to_target": fout[2],
-            "bits_sent": bits,
-            "formation_error": delta,
-            "slot_distance": dist,
-            "lost": bout[2],
-            **safety,
-            **task._extra_infos(None),
-            "reward": rewards,
-            "reward_terms": term_views,
-        }
+        errors = (ob[..., _Y_E], ob[..., _S_E], ob[..., _PSI_E], ob[..., _DEPTH], ob[..., _V_T])
+        infos = info_dict(errors, fout[2], bits, delta, dist, bout[2], compiled_safety(fout, bout),
+                          task._extra_infos(None), rewards,
+                          term_views(task.term_names, stacked))  # fmt: skip
         task.last_delta_s, task.last_slot_xyz, task.last_terms = delta, slot, stacked
         infos["reached_end"] = end
         return obs, rewards, terminated, truncated, infos
