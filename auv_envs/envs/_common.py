@@ -72,7 +72,8 @@ def coverage_columns(infos: dict, num_envs: int) -> list[np.ndarray]:
     if cov is None:
         zero = np.zeros(num_envs)
         return [zero] * len(SUMMARY_KEYS)
-    return [np.nan_to_num(np.asarray(cov[k], dtype=np.float64), nan=0.0) for k in SUMMARY_KEYS]
+    block = np.array([cov[k] for k in SUMMARY_KEYS], dtype=np.float64)
+    return list(np.nan_to_num(block, nan=0.0, copy=False))  # one call for the block
 
 
 def infos_per_agent(
