@@ -37,6 +37,8 @@ def as_float_array(x, what: str = "actions") -> np.ndarray:
     bytes, datetimes, timedeltas, objects such as ``None`` or ``Decimal``, ragged nestings,
     partly masked arrays), instead of NumPy's silent casts (complex to real, ``"0.5"`` to
     0.5, a mask dropped)."""
+    if type(x) is np.ndarray and x.dtype == np.float64:  # the common case
+        return x
     if isinstance(x, np.ma.MaskedArray) and np.ma.is_masked(x):
         raise ValueError(f"{what} must not be a masked array with masked entries")
     try:

@@ -270,7 +270,9 @@ class FusedStep:
         self._ncmd = am.command_dim
         self._act_map = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (
             am.centre, am.half_range))  # fmt: skip
+        self._limits_of, self._limits = None, ()
         self._sent_from = np.zeros((E, V, 3))
+        self._cos_e, self._hits = np.zeros((E, V)), np.zeros((E, V), dtype=np.int64)  # internal
         self._s_prev = np.zeros((E, V))
         self._leader0 = np.zeros(E, dtype=np.intp)
         self._no_failed = np.zeros((E, V), dtype=bool)
@@ -314,10 +316,12 @@ class FusedStep:
             check_actions(actions, task._action_shape, task.agent_names)  # raises
         out = np.empty(a.shape)
         command = np.empty(a.shape[:2] + (self._ncmd,))
-        model = task.sim.model  # its limits read at every step, as Simulator.step does
-        low = np.ascontiguousarray(model.command_low, dtype=np.float64)
-        high = np.ascontiguousarray(model.command_high, dtype=np.float64)
-        bad = tk.prepare_actions(a, *self._act_map, low, high, out, command)
+        model = task.sim.model  # its limits (as Simulator.step reads them), per model
+        if model is not self._limits_of:
+            self._limits = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (
+                model.command_low, model.command_high))  # fmt: skip
+            self._limits_of = model
+        bad = tk.prepare_actions(a, *self._act_map, *self._limits, out, command)
         if bad >= 0:
             check_actions(actions, task._action_shape, task.agent_names)  # raises
         return out, command
@@ -356,7 +360,8 @@ class FusedStep:
         sim = task.sim
         E, V = task.num_envs, task.n_agents
         b = sim.bank
-        counters = sim.rng.counters.copy()  # the channel's draws are undone if the call fails
+        # the channel's draws are undone if the call fails
+        counters = sim.rng.counters.copy() if sim.channel is not None else None
         if sim.channel is not None:
             if message is None:
                 values = sim.observables_buffer()[..., _SIGMA]  # at the start of the step
@@ -391,14 +396,13 @@ class FusedStep:
         form = (self._has_form,) + self._form_static + (delta, dist, slot, leader, failed,
                                                         self._sigma_lead)  # fmt: skip
         cv = task.coverage
-        hits = np.zeros((E, V), dtype=np.int64)
-        cov = (cv._seen, cv._sigma_lo, cv._sigma_hi) + self._cov_static + (hits,)
+        cov = (cv._seen, cv._sigma_lo, cv._sigma_hi) + self._cov_static + (self._hits,)
         T = task._codes.shape[0]
         stacked = np.empty((E, V, T))
         fout = np.empty((3, E, V))
         bout = np.empty((4, E, V), dtype=bool)
         bits = np.zeros((E, V))
-        cos_e = np.empty((E, V))
+        cos_e = self._cos_e
         pb = sim.pipeline_bank  # the task's thresholds read at every step, as unfused
         terms = (cos_e, task._ptab, int(pb.kmax), pb.ds, pb.n_samples, pb.lengths,
                  float(task._slope),
@@ -417,7 +421,8 @@ class FusedStep:
         try:
             run(dyn, chan, obsv, own, shared, form, cov, terms, done)
         except BaseException:
-            sim.rng.counters[...] = counters
+            if counters is not None:
+                sim.rng.counters[...] = counters
             raise
         sim.step_count[...] = step_count  # in place, as Simulator.step
         # the simulator's bookkeeping (Simulator.step's, in its order)
