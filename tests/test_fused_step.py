@@ -182,7 +182,10 @@ def test_bad_actions_raise_the_same_errors(fused) -> None:
         _equal(u, w)
 
 
-@pytest.mark.parametrize("max_steps", [10**20, float("inf"), np.int32(40), 40.0])
+@pytest.mark.parametrize(
+    "max_steps",
+    [10**20, float("inf"), np.int32(40), 40.0, np.uint64(2**63 + 5), np.array([30, 45])],
+)
 def test_settings_of_any_numeric_type_step_alike(max_steps) -> None:
     """The task's settings read at every step (max_steps, termination flags) may be of any
     numeric type the stage-by-stage step accepts: the fused step gives the same."""
@@ -201,3 +204,29 @@ def test_settings_of_any_numeric_type_step_alike(max_steps) -> None:
     for x, y in zip(*runs, strict=True):
         for u, w in zip(x, y, strict=True):
             _equal(u, w)
+
+
+def test_bad_settings_raise_before_anything_changes() -> None:
+    """A setting the step cannot use raises before the step touches the task: the random
+    streams (drawn by the lossy channel) and the step count stay as they were."""
+    task = _make("formation", 2, True, channel={"loss_model": "gilbert_elliott"})
+    task.reset(seeds=np.arange(2))
+    counters, count = task.sim.rng.counters.copy(), task.sim.step_count.copy()
+    for name, value in (("max_steps", None), ("max_steps", "40"), ("lost_distance_m", "x"),
+                        ("max_steps", np.array([1, 2, 3]))):  # fmt: skip
+        setattr(task, name, value)
+        with pytest.raises((TypeError, ValueError)):
+            task.step(np.zeros(task._action_shape))
+        np.testing.assert_array_equal(task.sim.rng.counters, counters)
+        np.testing.assert_array_equal(task.sim.step_count, count)
+        task.max_steps, task.lost_distance_m = 100, 50.0
+
+
+def test_masked_actions_rejected_on_every_path() -> None:
+    for fused in (True, False):
+        task = _make("formation", 2, fused)
+        task.reset(seeds=np.arange(2))
+        a = np.ma.masked_array(np.zeros(task._action_shape), mask=False)
+        a.mask[0, 0, 0] = True
+        with pytest.raises(ValueError, match="masked"):
+            task.step(a)

@@ -147,7 +147,7 @@ if tk.HAVE_NUMBA:
                     term = True
             end[e] = reached
             terminated[e] = term
-            truncated[e] = step_count[e] >= max_steps
+            truncated[e] = step_count[e] >= max_steps[e]
 
 else:  # pragma: no cover - exercised on machines without numba
     fused_step = None
@@ -258,6 +258,21 @@ def fused_unsupported_reason(task) -> str | None:
     return None
 
 
+def _per_env(value, name: str, num_envs: int) -> np.ndarray:
+    """A task setting given as one number or one per env, as ``(num_envs,)`` float64."""
+    if np.ndim(value) == 0 and not isinstance(value, (str, bytes)):
+        try:
+            return np.full(num_envs, float(value))
+        except (TypeError, ValueError):
+            pass
+    else:
+        try:
+            return np.array(np.broadcast_to(as_float_array(value, name), (num_envs,)))
+        except ValueError:
+            pass
+    raise ValueError(f"{name} must be a number or one per env ({num_envs}), got {value!r}")
+
+
 class FusedStep:
     """The fused step of one task (module docstring): ``step(a)`` for actions already checked
     and clipped, returning what :meth:`BaseTask.step` returns."""
@@ -270,7 +285,7 @@ class FusedStep:
         self._ncmd = am.command_dim
         self._act_map = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (
             am.centre, am.half_range))  # fmt: skip
-        self._limits_of, self._limits = None, ()
+        self._limits_of, self._limits = (None, None), ()
         self._sent_from = np.zeros((E, V, 3))
         self._cos_e, self._hits = np.zeros((E, V)), np.zeros((E, V), dtype=np.int64)  # internal
         self._s_prev = np.zeros((E, V))
@@ -308,19 +323,16 @@ class FusedStep:
         """``(a, command)``: the actions checked (:func:`~auv_envs.tasks.actions.check_actions`'s
         errors), clipped into [-1, 1], and their saturated physical commands."""
         task = self.task
-        if isinstance(actions, np.ndarray) and actions.dtype == np.float64:
-            a = np.ascontiguousarray(actions)  # the common case, no checks of the dtype
-        else:
-            a = np.ascontiguousarray(as_float_array(actions))
+        a = np.ascontiguousarray(as_float_array(actions))
         if a.shape != task._action_shape:
             check_actions(actions, task._action_shape, task.agent_names)  # raises
         out = np.empty(a.shape)
         command = np.empty(a.shape[:2] + (self._ncmd,))
-        model = task.sim.model  # its limits (as Simulator.step reads them), per model
-        if model is not self._limits_of:
-            self._limits = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (
-                model.command_low, model.command_high))  # fmt: skip
-            self._limits_of = model
+        model = task.sim.model  # its limits, read as Simulator.step reads them
+        low, high = model.command_low, model.command_high
+        if low is not self._limits_of[0] or high is not self._limits_of[1]:  # new arrays
+            self._limits = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (low, high))
+            self._limits_of = (low, high)
         bad = tk.prepare_actions(a, *self._act_map, *self._limits, out, command)
         if bad >= 0:
             check_actions(actions, task._action_shape, task.agent_names)  # raises
@@ -360,6 +372,13 @@ class FusedStep:
         sim = task.sim
         E, V = task.num_envs, task.n_agents
         b = sim.bank
+        # the task's settings, read at every step (as unfused) and checked before anything
+        # changes, as the kernel's fixed types
+        max_steps = _per_env(task.max_steps, "max_steps", E)
+        flags = (bool(task.terminate_on_grounding), bool(task.terminate_on_collision))
+        limits = tuple(float(x) for x in (task._slope, task.collision_distance_m,
+                       task.near_miss_distance_m, task._span, task.lost_distance_m,
+                       task._progress_scale))  # fmt: skip
         # the channel's draws are undone if the call fails
         counters = sim.rng.counters.copy() if sim.channel is not None else None
         if sim.channel is not None:
@@ -403,20 +422,15 @@ class FusedStep:
         bout = np.empty((4, E, V), dtype=bool)
         bits = np.zeros((E, V))
         cos_e = self._cos_e
-        pb = sim.pipeline_bank  # the task's thresholds read at every step, as unfused
-        terms = (cos_e, task._ptab, int(pb.kmax), pb.ds, pb.n_samples, pb.lengths,
-                 float(task._slope),
-                 float(task.collision_distance_m), float(task.near_miss_distance_m),
-                 float(task._span), float(task.lost_distance_m), float(task._progress_scale), a,
-                 int(task._cmd_dim), bits, float(task._bits_scale), task._codes, stacked, fout,
-                 bout)  # fmt: skip
+        pb = sim.pipeline_bank
+        terms = (cos_e, task._ptab, int(pb.kmax), pb.ds, pb.n_samples, pb.lengths) + limits + (
+            a, int(task._cmd_dim), bits, float(task._bits_scale), task._codes, stacked, fout,
+            bout)  # fmt: skip
         step_count = sim.step_count + 1  # Simulator.step's increment, read by the truncation
         terminated = np.empty(E, dtype=bool)
         truncated = np.empty(E, dtype=bool)
         end = np.empty(E, dtype=bool)
-        # the task's settings read at every step (as unfused), as the kernel's fixed types
-        done = (step_count, float(task.max_steps), bool(task.terminate_on_grounding),
-                bool(task.terminate_on_collision), terminated, truncated, end)  # fmt: skip
+        done = (step_count, max_steps) + flags + (terminated, truncated, end)
         run = threaded_step if self.parallel else fused_step
         try:
             run(dyn, chan, obsv, own, shared, form, cov, terms, done)
