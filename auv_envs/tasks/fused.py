@@ -286,6 +286,7 @@ class FusedStep:
         self._act_map = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (
             am.centre, am.half_range))  # fmt: skip
         self._limits_of, self._limits = (None, None), ()
+        self._max_steps_key = self._max_steps = None
         self._sent_from = np.zeros((E, V, 3))
         self._cos_e, self._hits = np.zeros((E, V)), np.zeros((E, V), dtype=np.int64)  # internal
         self._s_prev = np.zeros((E, V))
@@ -374,7 +375,11 @@ class FusedStep:
         b = sim.bank
         # the task's settings, read at every step (as unfused) and checked before anything
         # changes, as the kernel's fixed types
-        max_steps = _per_env(task.max_steps, "max_steps", E)
+        ms = task.max_steps
+        key = (type(ms), ms) if isinstance(ms, (int, float, np.number)) else None
+        if key is None or key != self._max_steps_key:  # (a scalar is converted once)
+            self._max_steps, self._max_steps_key = _per_env(ms, "max_steps", E), key
+        max_steps = self._max_steps
         flags = (bool(task.terminate_on_grounding), bool(task.terminate_on_collision))
         limits = tuple(float(x) for x in (task._slope, task.collision_distance_m,
                        task.near_miss_distance_m, task._span, task.lost_distance_m,
