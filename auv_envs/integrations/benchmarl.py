@@ -55,7 +55,7 @@ class InfoSubset(BaseParallelWrapper):
     """``formation_v0.parallel_env`` passing on only the per-agent infos named in ``keys``.
 
     TorchRL's ``PettingZooWrapper`` turns every info value into a tensor at every step; with
-    all of them (about 35 per agent) that is about 40 % of its step time, so a training run that
+    all of them (about 35 per agent) that is about half of its step time, so a training run that
     logs none of them can drop them (``info_keys=()``). ``ValueError`` for a key the env's infos
     do not have (the accepted ones are listed)."""
 
