@@ -898,30 +898,37 @@ class AcousticChannel:
             cached = self._kparams = (LOSS_MODELS.index(cfg.loss_model), prm)
         return cached
 
-    def _step_kernel(self, t, dt_s, positions, transmit, values, rng) -> None:
+    def kernel_inputs(self, transmit, values, rng) -> tuple:
+        """``(transmit, decoded, draws, code, params)`` of the compiled step
+        (``_channel_kernel_impl``): the requests as contiguous bools, the values a receiver
+        decodes, this step's loss draws (``(E, S, R, n)``: n = 1 for bernoulli / snr, 2 for
+        gilbert_elliott, none for ``"none"``), the loss-model code and the parameter vector."""
         cfg = self.config
         code, prm = self._kernel_params()
         e, v = self.num_envs, self.n_vehicles
-        # draws are (E, S, R, n): n = 1 for bernoulli / snr, 2 for gilbert_elliott
         if code == 0:
             draws = _NO_DRAWS
         elif code == 3:
             draws = rng.random((e, v, v, 2))
         else:
             draws = rng.random((e, v, v)).reshape(e, v, v, 1)
-        if cfg.quantization == "float64":
-            decoded = np.asarray(values, dtype=np.float64)  # read only by the kernel
-        else:
-            decoded = quantize(values, cfg)
-        _channel_kernel(
-            t, float(dt_s), np.ascontiguousarray(positions, dtype=np.float64),
-            np.ascontiguousarray(transmit, dtype=np.bool_), decoded, draws, code, prm,
-            self.tokens, self.bits_sent, self.dropped_budget, self.sent_count,
-            self.dropped_budget_count, self.bits_sent_total, self.pending_value,
-            self.pending_tx_time_s, self.pending_arrival_s, self.last_value, self.last_rx_time_s,
-            self.last_tx_time_s, self.delivered, self.delivered_count, self.lost_count,
-            self.overwritten_count, self.ge_state, self.blackout_lost_count,
-        )  # fmt: skip
+        decoded = values if cfg.quantization == "float64" else quantize(values, cfg)
+        return (np.ascontiguousarray(transmit, dtype=np.bool_),
+                np.ascontiguousarray(decoded, dtype=np.float64), draws, code, prm)  # fmt: skip
+
+    def kernel_state(self) -> tuple[np.ndarray, ...]:
+        """The arrays the compiled step updates in place, in its argument order."""
+        return (self.tokens, self.bits_sent, self.dropped_budget, self.sent_count,
+                self.dropped_budget_count, self.bits_sent_total, self.pending_value,
+                self.pending_tx_time_s, self.pending_arrival_s, self.last_value,
+                self.last_rx_time_s, self.last_tx_time_s, self.delivered, self.delivered_count,
+                self.lost_count, self.overwritten_count, self.ge_state,
+                self.blackout_lost_count)  # fmt: skip
+
+    def _step_kernel(self, t, dt_s, positions, transmit, values, rng) -> None:
+        pos = np.ascontiguousarray(positions, dtype=np.float64)
+        inputs = self.kernel_inputs(transmit, values, rng)
+        _channel_kernel(t, float(dt_s), pos, *inputs, *self.kernel_state())
 
     # -- receiver-side helpers ----------------------------------------------------------------
 

@@ -22,12 +22,12 @@ same stages with the ``prange`` twins (envs spread over the Numba threads), call
 from Python (there the calls cost nothing beside the work; a cached kernel that calls ``prange``
 kernels crashes when Numba loads it from its cache, numba issue 8578). What stays in Python per
 step is only what needs NumPy's or the caller's objects: the action check (one small kernel), the
-transmit decision, the channel's random draws and message quantisation (which come before the
-physics and do not depend on it), the ocean current's update (after, as in
-``Simulator.step``), the weighted sum of the reward terms (the reference's ``stacked @ weights``),
-the fine observation features when configured, and the infos dict of views into the kernel's
-output arrays. ``tests/test_fused_step.py`` checks that fused and unfused steps agree bit for bit
-over whole episodes of every supported configuration.
+transmit decision, the channel's random draws and message quantisation
+(``AcousticChannel.kernel_inputs``: they come before the physics and do not depend on it), the
+ocean current's update (after, as in ``Simulator.step``), the weighted sum of the reward terms
+(the reference's ``stacked @ weights``), the fine observation features when configured, and the
+infos dict of views into the kernel's output arrays. ``tests/test_fused_step.py`` checks that
+fused and unfused steps agree bit for bit over whole episodes of every supported configuration.
 
 Not fused (the task falls back to its stage-by-stage step, with the same results): the NumPy
 backend, the channel's airtime mode, and a leader failure (its hooks act between the physics and
@@ -40,7 +40,7 @@ import numpy as np
 
 from auv_envs.core import kernels as ck
 from auv_envs.core import state as st
-from auv_envs.core.channel import _NO_DRAWS, _channel_kernel, quantize
+from auv_envs.core.channel import _NO_DRAWS, _channel_kernel
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import as_float_array, check_actions
 from auv_envs.tasks.coverage import _update_kernel, _update_parallel
@@ -342,28 +342,13 @@ class FusedStep:
     def _channel_args(self, tx, values):
         sim = self.task.sim
         ch = sim.channel
-        E, V = sim.num_envs, sim.n_vehicles
         t = sim.time_s
         if ch is None:
             return self._no_channel
-        cfg = ch.config
-        if cfg.tdma_slot_s is not None:
+        if ch.config.tdma_slot_s is not None:
             tx = ch._schedule(t, tx)
-        code, prm = ch._kernel_params()
-        if code == 0:
-            draws = _NO_DRAWS
-        elif code == 3:
-            draws = sim.rng.view(None).random((E, V, V, 2))
-        else:
-            draws = sim.rng.view(None).random((E, V, V)).reshape(E, V, V, 1)
-        decoded = values if cfg.quantization == "float64" else quantize(values, cfg)
-        return (True, self._sent_from, self._s_prev, t, np.ascontiguousarray(tx, np.bool_),
-                np.ascontiguousarray(decoded, np.float64), draws, code, prm, ch.tokens,
-                ch.bits_sent, ch.dropped_budget, ch.sent_count, ch.dropped_budget_count,
-                ch.bits_sent_total, ch.pending_value, ch.pending_tx_time_s,
-                ch.pending_arrival_s, ch.last_value, ch.last_rx_time_s, ch.last_tx_time_s,
-                ch.delivered, ch.delivered_count, ch.lost_count, ch.overwritten_count,
-                ch.ge_state, ch.blackout_lost_count)  # fmt: skip
+        inputs = ch.kernel_inputs(tx, values, sim.rng.view(None))
+        return (True, self._sent_from, self._s_prev, t) + inputs + ch.kernel_state()
 
     def step(self, a: np.ndarray, command: np.ndarray, tx, message):
         """One step of every env under clipped actions ``a`` and saturated ``command``;
