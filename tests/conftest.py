@@ -1,4 +1,5 @@
-"""Shared helpers for the simulator/controller tests: the closed loop of the paper reproduction.
+"""Shared helpers for the tests: the closed loop of the paper reproduction, and the exact
+comparison of step results.
 
 The loop is the one every consumer of :class:`agents.fleet_controller.FleetController` runs: read
 the simulator's observables, pack them into :class:`FleetInputs` (the leader's along-path length
@@ -87,3 +88,17 @@ def available_backends() -> list[str | None]:
 
 def with_backend(cfg: SimConfig, backend: str | None) -> SimConfig:
     return cfg if backend is None else cfg.replace(backend=backend)
+
+
+def assert_same(a, b, path: str = "") -> None:
+    """``a`` and ``b`` identical: nested dicts with the same keys in the same order, arrays (or
+    scalars) of the same dtype and shape with the same values (NaN equal to NaN); ``path``
+    names the entry that differs."""
+    if isinstance(a, dict):
+        assert list(a) == list(b), path
+        for k in a:
+            assert_same(a[k], b[k], f"{path}/{k}")
+        return
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.dtype == b.dtype and a.shape == b.shape, path
+    np.testing.assert_array_equal(a, b, err_msg=path)

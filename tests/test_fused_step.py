@@ -5,6 +5,7 @@ and the configurations it does not take fall back to the stage-by-stage step."""
 
 import numpy as np
 import pytest
+from conftest import assert_same
 
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.formation import FormationTask
@@ -66,17 +67,6 @@ def _make(kind: str, n_envs: int, fused: bool, **kw):
     return task
 
 
-def _equal(a, b, path: str = "") -> None:
-    if isinstance(a, dict):
-        assert list(a) == list(b), path
-        for k in a:
-            _equal(a[k], b[k], f"{path}/{k}")
-        return
-    a, b = np.asarray(a), np.asarray(b)
-    assert a.dtype == b.dtype and a.shape == b.shape, path
-    np.testing.assert_array_equal(a, b, err_msg=path)
-
-
 def _run(kind: str, n_envs: int, steps: int, fused: bool, **kw):
     """Per step: (obs, rewards, terminated, truncated, infos) copies; then the task."""
     task = _make(kind, n_envs, fused, **kw)
@@ -108,7 +98,7 @@ def test_fused_step_equals_stage_by_stage(kind, kw) -> None:
     assert sum(bool(s[2].any() or s[3].any()) for s in ref) > 0, "no episode ended"
     for k, (x, y) in enumerate(zip(fused, ref, strict=True)):
         for i, (u, w) in enumerate(zip(x, y, strict=True)):
-            _equal(u, w, f"step {k} item {i}")
+            assert_same(u, w, f"step {k} item {i}")
     sf, sr = ft.sim, rt.sim
     for name in ("state", "time_s", "step_count", "last_command"):
         np.testing.assert_array_equal(getattr(sf, name), getattr(sr, name), err_msg=name)
@@ -140,7 +130,7 @@ def test_fused_step_threaded_equals_serial(monkeypatch) -> None:
 
     for x, y in zip(run(1), run(10**9), strict=True):
         for u, w in zip(x, y, strict=True):
-            _equal(u, w)
+            assert_same(u, w)
 
 
 @pytest.mark.parametrize(
@@ -179,7 +169,7 @@ def test_bad_actions_raise_the_same_errors(fused) -> None:
     big = np.full((2, task.n_agents, task.act_dim), 7.0)
     out, ref = task.step(big), twin.step(np.ones_like(big))
     for u, w in zip(out, ref, strict=True):
-        _equal(u, w)
+        assert_same(u, w)
 
 
 @pytest.mark.parametrize(
@@ -203,7 +193,7 @@ def test_settings_of_any_numeric_type_step_alike(max_steps) -> None:
         )
     for x, y in zip(*runs, strict=True):
         for u, w in zip(x, y, strict=True):
-            _equal(u, w)
+            assert_same(u, w)
 
 
 def test_bad_settings_raise_before_anything_changes() -> None:

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import assert_same
 
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.formation import FormationTask
@@ -69,17 +70,6 @@ def test_compiled_formation_terms_equal_numpy() -> None:
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
 
 
-def _equal(a, b, path: str = "") -> None:
-    """Same keys in the same order, same dtypes, same values (nested dicts of arrays)."""
-    if isinstance(a, dict):
-        assert list(a) == list(b), path
-        for k in a:
-            _equal(a[k], b[k], f"{path}/{k}")
-        return
-    assert a.dtype == b.dtype, path
-    np.testing.assert_array_equal(a, b, err_msg=path)
-
-
 def _stepped(cls, opts_cls, n_envs: int, steps: int, **kw):
     opts = opts_cls.from_kwargs(position_noise_m=3.0, heading_noise_rad=0.3, **kw)
     task = cls(opts, num_envs=n_envs)
@@ -119,7 +109,7 @@ def test_compiled_rewards_equal_numpy(kind, kw) -> None:
     ref, ref_infos = task._rewards_numpy(None, s_prev, a)
     np.testing.assert_array_equal(fast, ref)
     np.testing.assert_array_equal(fast_terms, task.last_terms)
-    _equal(fast_infos, ref_infos)
+    assert_same(fast_infos, ref_infos)
 
 
 @pytest.mark.parametrize(("kind", "kw"), CASES)
@@ -136,9 +126,9 @@ def test_reset_rows_equals_masked_reset_rows(kind, kw) -> None:
     rows_obs, rows_infos = twin.reset_rows(seeds, mask)
     rows = np.flatnonzero(mask)
     np.testing.assert_array_equal(obs[rows], rows_obs)
-    _equal({k: v[rows] for k, v in infos.items() if k != "reward_terms"},
+    assert_same({k: v[rows] for k, v in infos.items() if k != "reward_terms"},
            {k: v for k, v in rows_infos.items() if k != "reward_terms"})  # fmt: skip
-    _equal({k: v[rows] for k, v in infos["reward_terms"].items()}, rows_infos["reward_terms"])
+    assert_same({k: v[rows] for k, v in infos["reward_terms"].items()}, rows_infos["reward_terms"])
     for name in ("last_terms", "last_delta_s", "last_slot_xyz"):
         np.testing.assert_array_equal(getattr(task, name), getattr(twin, name), err_msg=name)
     np.testing.assert_array_equal(task.coverage._seen, twin.coverage._seen)
@@ -149,7 +139,7 @@ def test_reset_rows_equals_masked_reset_rows(kind, kw) -> None:
         a = rng.uniform(-1.2, 1.2, (7, task.n_agents, task.act_dim))
         one, two = task.step(a), twin.step(a)
         for x, y in zip(one, two, strict=True):
-            _equal(x, y) if isinstance(x, dict) else np.testing.assert_array_equal(x, y)
+            assert_same(x, y) if isinstance(x, dict) else np.testing.assert_array_equal(x, y)
 
 
 def test_parallel_task_kernels_equal_serial(monkeypatch) -> None:
@@ -169,5 +159,5 @@ def test_parallel_task_kernels_equal_serial(monkeypatch) -> None:
 
     (fast, fast_rows, fast_seen), (ref, ref_rows, ref_seen) = run(1), run(10**9)
     for x, y in zip((*fast, *fast_rows), (*ref, *ref_rows), strict=True):
-        _equal(x, y) if isinstance(x, dict) else np.testing.assert_array_equal(x, y)
+        assert_same(x, y) if isinstance(x, dict) else np.testing.assert_array_equal(x, y)
     np.testing.assert_array_equal(fast_seen, ref_seen)
