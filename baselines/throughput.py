@@ -327,6 +327,17 @@ def _uniform(rng: np.random.Generator, low, high, shape, dtype) -> np.ndarray:
     return a.astype(dtype)
 
 
+def _cycling_case(step_fn, acts, vehicles: int, close=None, note: str = "") -> Case:
+    """A Case stepping ``step_fn`` with the precomputed ``acts`` in turn, never asking the
+    timer for a reset (vector envs reset inside their step; tasks and VMAS run on)."""
+
+    def step(i: int) -> bool:
+        step_fn(acts[i % N_ACTION_BATCHES])
+        return False
+
+    return Case(step, vehicles, close=close, note=note)
+
+
 # ---------------------------------------------------------------------------------- our envs
 def build_single(unwrapped: bool) -> Case:
     import gymnasium as gym
@@ -388,13 +399,7 @@ def build_gym_vector(n: int) -> Case:
     space = env.action_space
     acts = _uniform(np.random.default_rng(0), space.low, space.high, space.shape, space.dtype)
     env.reset(seed=0)
-
-    def step(i: int) -> bool:
-        env.step(acts[i % N_ACTION_BATCHES])
-        return False
-
-    note = type(env.unwrapped).__name__
-    return Case(step, n, close=env.close, note=note)
+    return _cycling_case(env.step, acts, n, close=env.close, note=type(env.unwrapped).__name__)
 
 
 def _formation_vehicles_per_scenario() -> int:
@@ -411,12 +416,7 @@ def build_formation_vector(n: int) -> Case:
     space = env.action_space
     acts = _uniform(np.random.default_rng(0), space.low, space.high, shape, np.float32)
     _reset(env, 0)
-
-    def step(i: int) -> bool:
-        env.step(acts[i % N_ACTION_BATCHES])
-        return False
-
-    return Case(step, shape[0] * shape[1], close=getattr(env, "close", None))
+    return _cycling_case(env.step, acts, shape[0] * shape[1], close=getattr(env, "close", None))
 
 
 def build_formation_fleet(n: int, vehicles: int) -> Case:
@@ -428,12 +428,8 @@ def build_formation_fleet(n: int, vehicles: int) -> Case:
     space = env.action_space
     acts = _uniform(np.random.default_rng(0), space.low, space.high, space.shape, np.float32)
     env.reset(seed=0)
-
-    def step(i: int) -> bool:
-        env.step(acts[i % N_ACTION_BATCHES])
-        return False
-
-    return Case(step, n * env.n_agents, close=env.close, note="pipeline='straight'")
+    return _cycling_case(env.step, acts, n * env.n_agents, close=env.close,
+                         note="pipeline='straight'")  # fmt: skip
 
 
 def with_threads(build: Callable[[], Case], threads: int | None) -> Case:
@@ -549,12 +545,7 @@ def build_task(kind: str, n: int) -> Case:
     task.reset(seeds=np.arange(n))
     shape = (n, task.n_agents, task.act_dim)
     acts = _uniform(np.random.default_rng(0), -1.0, 1.0, shape, np.float32)
-
-    def step(i: int) -> bool:
-        task.step(acts[i % N_ACTION_BATCHES])
-        return False
-
-    return Case(step, n * task.n_agents, note="no adapter, no auto-reset")
+    return _cycling_case(task.step, acts, n * task.n_agents, note="no adapter, no auto-reset")
 
 
 def build_fused(kind: str, n: int, dynamics_only: bool = False) -> Case:
@@ -637,13 +628,8 @@ def build_vmas(num_envs: int) -> Case:
             u = torch.rand((num_envs, *sp.shape), generator=gen)
             batch.append(low + (high - low) * u)
         acts.append(batch)
-
-    def step(i: int) -> bool:
-        env.step(acts[i % N_ACTION_BATCHES])
-        return False
-
     note = f"torch cpu, {torch.get_num_threads()} threads"
-    return Case(step, num_envs * len(spaces), note=note)
+    return _cycling_case(env.step, acts, num_envs * len(spaces), note=note)
 
 
 # ---------------------------------------------------------------------------------- memory
