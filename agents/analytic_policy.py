@@ -418,15 +418,12 @@ class AnalyticPolicy:
         self._task = task
         inner = getattr(task, "inner", task)  # FormationFollowerTask wraps the formation task
         self.path_variant = path_variant
-        self.core = AnalyticCore(
-            inner.options,
-            inner.layout,
-            inner.action_map,
+        self.core = self._make_core(
+            inner,
             variant,
             path_gains=path_gains,
             path_variant=path_variant,
             current_gains=current_gains,
-            leader_speed_source=mission_speed_source(inner),
             k_v=k_v,
         )
         self._agents = np.asarray(getattr(task, "agent_indices", np.arange(task.n_agents)))
@@ -442,6 +439,18 @@ class AnalyticPolicy:
             else "batch"
         )
         self.seed = None
+
+    def _make_core(self, inner, variant: str, **kw) -> AnalyticCore:
+        """The batched core of this policy for the (inner) task ``inner``; subclasses
+        return their own core (ILOS, Lapierre) with the same mission speed source."""
+        return AnalyticCore(
+            inner.options,
+            inner.layout,
+            inner.action_map,
+            variant,
+            leader_speed_source=mission_speed_source(inner),
+            **kw,
+        )
 
     def reset(self, seed: int | None = None, envs: np.ndarray | None = None) -> None:
         """Start a new episode: clear the ``current_aware`` law's current estimates (the paper's

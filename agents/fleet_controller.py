@@ -157,9 +157,10 @@ class FleetController:
         return speed_command(*self.speeds_from(delta_s, c1, s_dot, leader_speed), self.path_gains)
 
     def desired_speeds(self, inp: FleetInputs, s_dot: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(v_d, v_d', Delta s) per vehicle; the leader's Delta s is 0."""
+        """(v_d, v_d', Delta s) per vehicle; the leader's Delta s is 0 and it flies its
+        mission speed now (``inp.leader_speed_now``) when given."""
         delta_s, c1 = self.coordination(inp)
-        return (*self.speeds_from(delta_s, c1, s_dot), delta_s)
+        return (*self.speeds_from(delta_s, c1, s_dot, inp.leader_speed_now), delta_s)
 
     def held_commands(
         self,

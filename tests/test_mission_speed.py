@@ -84,3 +84,17 @@ def test_schedule_peak_is_flown_and_settles():
     assert np.abs(v[seg] - 1.4).max() < 0.02
     assert np.ptp(ds[seg]) < 0.1, np.ptp(ds[seg])
     assert ds[seg].max() < 1.0
+
+
+@pytest.mark.parametrize("cls", [agents.ILOSPolicy, agents.LapierrePolicy])
+def test_other_reference_laws_fly_the_mission_profile(cls):
+    """ILOS and Lapierre share the analytic law's coordination: their leader flies the speed
+    schedule too (it flew the constant 1 m/s), the formation holds in the 1.4 m/s segment
+    (Lapierre's law, evaluated once per step, trails by up to 1.3 m there), and their core is
+    built with the mission's speed source."""
+    ds, v, _ = _fly(cls, steps=400, speed_schedule=SCHEDULE)
+    seg = slice(320, 400)  # 160-200 s
+    assert np.abs(v[seg] - 1.4).max() < 0.05, v[seg]
+    assert ds[seg].max() < 1.5
+    env = formation_v0.parallel_env(speed_schedule=SCHEDULE)
+    assert cls(env).core.leader_speed_source is not None
