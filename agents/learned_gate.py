@@ -139,7 +139,7 @@ def check_gate_env(env) -> None:
 def gate_cost(config: Mapping[str, Any], metrics: Mapping[str, Any]) -> float:
     """The mean per-step cost of the gate's reward: ``formation_weight * mean |Delta s| +
     bits_weight * bits_per_s / bandwidth_bps`` (``bits_per_s`` per sender, see
-    :func:`train.evaluation.bits_per_second`), of evaluation ``metrics``."""
+    :func:`baselines.evaluation.bits_per_second`), of evaluation ``metrics``."""
     spec = GateSpec.from_mapping((config.get("env") or {}).get("gate"))
     bandwidth = _bandwidth_bps((config.get("env") or {}).get("options") or {})
     bits = float(metrics.get("bits_per_s", 0.0))

@@ -15,7 +15,7 @@ on the CPU, without starting Ray. Then ``policy.reset(seed=...)`` and
   :class:`agents.AnalyticPolicy` (speed law ``env.leader_variant``), as in training;
 * a batched formation task (:class:`auv_envs.tasks.FormationTask`) or ``FormationVectorEnv``:
   ``(E, V, obs_dim)`` -> ``(E, V, act_dim)``, agents routed the same way (what
-  ``baselines.benchmark`` and ``train.evaluation`` use).
+  ``baselines.benchmark`` and ``baselines.evaluation`` use).
 
 The env's per-agent observation and action spaces must equal the modules' (shape and bounds):
 otherwise ``ValueError`` says which (e.g. a different fleet size, ``vehicle_model`` or

@@ -19,7 +19,7 @@ from seed ``seed + i``), all episodes of a scenario in one batched task:
   the scenario's for that run (the episodes stay the same). A run whose observation or action
   space does not fit a scenario is skipped with a warning.
 
-Metrics per policy and scenario (:mod:`train.evaluation`, SI units): mean return (the vehicle's;
+Metrics per policy and scenario (:mod:`baselines.evaluation`, SI units): mean return (the vehicle's;
 for the formation the mean over the followers), mean, max and steady (the steady window: the last
 50 s, the second half of a shorter episode than 100 s) |y_e| (all vehicles), RMS y_e
 (``cross_track_rms_m``), mean, steady and final |Delta s| (followers), the RMS distance of the
@@ -204,8 +204,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def resolve_config(raw: dict[str, Any], args: argparse.Namespace | None = None) -> dict[str, Any]:
     """The validated benchmark config with defaults and command-line overrides filled in."""
-    from train.config import check_env_options
-    from train.evaluation import DEFAULT_SETTLING
+    from baselines.env_options import check_env_options
+    from baselines.evaluation import DEFAULT_SETTLING
 
     cfg = dict(raw)
     check_keys("top level", cfg, TOP_KEYS)
@@ -305,7 +305,7 @@ def _quick(raw: Any, args: argparse.Namespace | None) -> dict[str, Any]:
 def _cap_length(kind: str, options: dict[str, Any], cap_s: float) -> dict[str, Any]:
     """``options`` with the episode at most ``cap_s`` long (``episode_length_s``, from the
     env's default or ``max_cycles`` when unset; a shorter episode is kept as it is)."""
-    from train.config import check_env_options
+    from baselines.env_options import check_env_options
 
     length = float(check_env_options(kind, options).episode_length_s)
     out = {k: v for k, v in options.items() if k != "max_cycles"}
@@ -381,7 +381,7 @@ def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
     if cfg["runs"]:
         import torch
 
-        from train.config import resolve_device
+        from baselines.env_options import resolve_device
 
         cfg["device"] = resolve_device(cfg["device"])  # not SB3's silent CPU fallback
         torch.set_num_threads(1)  # small nets, small batches: threads only contend (2-3x slower)
@@ -443,7 +443,7 @@ def _unique_name(base: str, used: set[str]) -> str:
 
 def make_task(env: str, num_envs: int, options: dict[str, Any]):
     """The batched task of a scenario (``num_envs`` episodes at once)."""
-    from train.envs import make_eval_task
+    from baselines.env_factory import make_eval_task
 
     return make_eval_task("pipeline" if env == "pipeline" else "formation", num_envs, options)
 
@@ -468,8 +468,8 @@ def run(
     :func:`policy_specs` of ``cfg`` (built here when None)."""
     from tqdm import tqdm
 
+    from baselines.evaluation import episode_metrics, episode_values, run_episodes
     from baselines.stats import interval_ranks, summarise
-    from train.evaluation import episode_metrics, episode_values, run_episodes
 
     if specs is None:
         specs = policy_specs(cfg)

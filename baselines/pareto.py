@@ -18,12 +18,12 @@ all episodes of a setting in one batched task). Figures (SI units):
 
 * ``fleet_bits_per_s``: per episode, the bits all vehicles put on the channel (the env's
   ``bits_sent`` info, summed over the episode's steps and the vehicles) divided by the
-  episode's duration, then the mean over episodes (:func:`train.evaluation.
+  episode's duration, then the mean over episodes (:func:`baselines.evaluation.
   fleet_bits_per_second`: what the fleet spends, not the per-sender average);
 * ``mean_abs_delta_s_m``: |Delta s| averaged over steps and followers, then episodes (as in
   ``baselines.benchmark``); ``final_abs_delta_s_m``: the largest follower's at the last step;
   ``steady_abs_delta_s_m``: the mean over the steady window (the last 50 s, the second half
-  of an episode shorter than 100 s; :mod:`train.evaluation`);
+  of an episode shorter than 100 s; :mod:`baselines.evaluation`);
 * ``messages_per_s``: ``fleet_bits_per_s`` / packet bits.
 
 Writes into ``--out``: ``pareto.csv`` (columns ``scenario``, ``policy``, ``setting``,
@@ -58,7 +58,7 @@ from baselines.config_files import (
     save_yaml,
     write_rows_csv,
 )
-from train.evaluation import bits_per_second, fleet_bits_per_second
+from baselines.evaluation import bits_per_second, fleet_bits_per_second
 
 __all__ = ["bits_per_second", "fleet_bits_per_second", "main", "pareto_front"]
 
@@ -196,7 +196,7 @@ def resolve_config(raw: dict[str, Any], quick: bool = False) -> dict[str, Any]:
 
 def _check_runs(cfg: dict[str, Any]) -> None:
     """Every (scenario, setting) gives valid env options and a valid policy (raises)."""
-    from train.config import check_env_options
+    from baselines.env_options import check_env_options
 
     for sc in cfg["scenarios"]:
         where = f"scenarios ({sc['name']}).options"
@@ -285,8 +285,8 @@ class _BitsRecorder:
 
 def run_job(job: Job, seed: int) -> dict[str, Any]:
     """Fly one job's episodes; its result row."""
-    from train.envs import make_eval_task
-    from train.evaluation import episode_metrics, run_episodes
+    from baselines.env_factory import make_eval_task
+    from baselines.evaluation import episode_metrics, run_episodes
 
     t0 = time.perf_counter()
     n = job.scenario["episodes"]
@@ -343,8 +343,8 @@ def steady_by_period(
     takes over from the live leader (a shorter period is never silent that long). The "bits
     matter" check of ``tests/test_bits_matter.py`` and docs/baselines.md."""
     from agents import AnalyticPolicy
-    from train.envs import make_eval_task
-    from train.evaluation import _steady_per_episode, run_episodes
+    from baselines.env_factory import make_eval_task
+    from baselines.evaluation import _steady_per_episode, run_episodes
 
     seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
     P, N = len(periods_s), seeds.shape[0]
@@ -374,7 +374,7 @@ def run(cfg: dict[str, Any], progress: bool = True) -> tuple[list[dict[str, Any]
 
 def _check_gates(cfg: dict[str, Any]) -> None:
     """Load every learned gate once on each scenario (before anything is written)."""
-    from train.envs import make_eval_task
+    from baselines.env_factory import make_eval_task
 
     for g in cfg["learned_gates"]:
         for sc in cfg["scenarios"]:

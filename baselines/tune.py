@@ -13,8 +13,8 @@ the same best gains, the episodes being seeded too) over the scenario distributi
 * ``event``: :class:`agents.EventTriggerPolicy` with the tuned analytic gains: ``threshold_m``
   at a stated bit price (``bit_price_m_per_bps``, default 1 mm per bit/s of fleet traffic).
 
-Objective (minimised), per scenario, from :func:`train.evaluation.run_episodes` and
-:func:`train.evaluation.episode_metrics`: ``mean_abs_y_e_m`` (all vehicles), plus on the
+Objective (minimised), per scenario, from :func:`baselines.evaluation.run_episodes` and
+:func:`baselines.evaluation.episode_metrics`: ``mean_abs_y_e_m`` (all vehicles), plus on the
 formation ``mean_abs_delta_s_m`` (followers), plus ``loss_penalty_m`` (100 m) times the share of
 episodes lost, grounded or in a collision, plus for ``event`` ``bit_price_m_per_bps`` times the
 fleet's bits per second (every vehicle's bits over the episode's duration, summed over the
@@ -168,7 +168,7 @@ def _space(policy: str, raw: Any) -> dict[str, tuple[float, float, bool]]:
 def resolve_config(raw: dict[str, Any], policy: str, args: argparse.Namespace | None = None):
     """The validated tuning config of ``policy`` with defaults and command-line overrides; the
     seed range is checked (:func:`check_seed_range`)."""
-    from train.config import check_env_options
+    from baselines.env_options import check_env_options
 
     if policy not in POLICIES:
         raise ValueError(f"policy must be one of {list(POLICIES)}, got {policy!r}")
@@ -333,7 +333,7 @@ def make_tuned_policy(name: str, task, directory: str | Path | None = None):
 def scenario_cost(cfg: dict[str, Any], sc: dict[str, Any], kwargs: dict[str, Any]) -> float:
     """The objective of one scenario (module docstring) for the gains ``kwargs``."""
     from baselines.benchmark import make_task
-    from train.evaluation import episode_metrics, run_episodes
+    from baselines.evaluation import episode_metrics, run_episodes
 
     task = make_task(sc["env"], sc["episodes"], sc["options"])
     pol = build_policy(cfg["policy"], task, kwargs, cfg["variant"])

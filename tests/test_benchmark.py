@@ -227,7 +227,7 @@ def test_bits_per_s_of_a_1hz_broadcast_of_32_bit_messages():
 
 
 def test_bits_per_second_counts_senders_only():
-    from train.evaluation import bits_per_second
+    from baselines.evaluation import bits_per_second
 
     T, dt_s = 10, 0.5  # 5 s episodes
     bits = np.zeros((T, 2, 3))
@@ -243,7 +243,7 @@ def test_bits_per_second_counts_senders_only():
 
 def test_rms_metrics_of_known_errors():
     """RMS per episode over active steps and vehicles, then the mean over episodes."""
-    from train.evaluation import Rollout, episode_metrics
+    from baselines.evaluation import Rollout, episode_metrics
 
     T, E, V = 4, 2, 2
     zeros = np.zeros((T, E, V))
@@ -373,8 +373,8 @@ def test_seed_groups_summarise_runs_named_by_seed():
 def test_a_collision_counts_as_a_failed_episode():
     """lost_frac counts every failure that ends an episode: lost, grounded or collided."""
     from agents import AnalyticPolicy
-    from train.envs import make_eval_task
-    from train.evaluation import episode_metrics, run_episodes
+    from baselines.env_factory import make_eval_task
+    from baselines.evaluation import episode_metrics, run_episodes
 
     start = {"positions_m": [[20.0, 0.0, 5.0], [20.0, 1.0, 5.0], [13.0, 7.0, 5.0]],
              "headings_rad": 0.0, "speed_mps": 0.5}  # fmt: skip

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from baselines import stats
-from train.evaluation import (
+from baselines.evaluation import (
     Rollout,
     episode_metrics,
     episode_values,
@@ -22,7 +22,7 @@ def test_fleet_bits_equal_what_the_channel_carried():
     """Periodic broadcast on the formation: the fleet's bits per second are the channel's own
     cumulative counter (every vehicle) over the episode's duration; leader + followers = fleet."""
     from agents import AnalyticPolicy
-    from train.envs import make_eval_task
+    from baselines.env_factory import make_eval_task
 
     options = {"episode_length_s": 12.0, "broadcast_period_s": 0.7,
                "channel": {"message_bits": 24}}  # fmt: skip
@@ -105,7 +105,7 @@ def test_propulsive_power_of_known_forces():
 
 def test_energy_on_the_dynamic_model_only():
     from agents import AnalyticPolicy
-    from train.envs import make_eval_task
+    from baselines.env_factory import make_eval_task
 
     for model, finite in (("kinematic", False), ("dynamic", True)):
         task = make_eval_task("pipeline", 1, {"episode_length_s": 5.0, "vehicle_model": model})

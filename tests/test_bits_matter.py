@@ -188,7 +188,7 @@ def test_fleet_bits_sum_every_sender() -> None:
     """Env 0: the leader sends every step (32 bit per 0.1 s), follower 1 once: 352 bit over
     1 s; env 1 sends only after its end (inactive): 0. Mean over episodes: 176 bit/s (the
     per-sender average of the same arrays is 88)."""
-    from train.evaluation import fleet_bits_per_second
+    from baselines.evaluation import fleet_bits_per_second
 
     T, E, V = 12, 2, 3
     bits = np.zeros((T, E, V))

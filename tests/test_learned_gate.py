@@ -15,8 +15,8 @@ from agents.learned_gate import (  # noqa: E402
     LearnedGatePolicy,
     gate_cost,
 )
-from train.envs import make_eval_task  # noqa: E402
-from train.evaluation import episode_metrics, run_episodes  # noqa: E402
+from baselines.env_factory import make_eval_task  # noqa: E402
+from baselines.evaluation import episode_metrics, run_episodes  # noqa: E402
 
 BUDGET = {"channel": {"message_bits": 32, "bandwidth_bps": 32.0, "bucket_capacity_bits": 32.0}}
 SHORT = {"episode_length_s": 30.0, **BUDGET}

@@ -14,9 +14,9 @@ pytest.importorskip("stable_baselines3")
 
 from agents import TrainedPolicy  # noqa: E402
 from agents.trained import PRETRAINED_DIR, pretrained_names  # noqa: E402
+from baselines.env_factory import make_eval_task  # noqa: E402
+from baselines.evaluation import run_episodes  # noqa: E402
 from train import ship as ship_mod  # noqa: E402
-from train.envs import make_eval_task  # noqa: E402
-from train.evaluation import run_episodes  # noqa: E402
 
 SHIPPED = pretrained_names()
 #: what the issue asks to ship: a single-AUV model, a residual one, shared followers, a gate

@@ -21,9 +21,9 @@ from agents import AnalyticCore, AnalyticPolicy  # noqa: E402
 from agents import trained as trained_mod  # noqa: E402
 from agents.residual import ResidualSpec, compose  # noqa: E402
 from agents.trained import TrainedPolicy, observation_options_of, pretrained_names  # noqa: E402
+from baselines.env_factory import make_eval_task, make_train_env  # noqa: E402
 from train import train_sb3  # noqa: E402
 from train.config import CONFIG_DIR, load_config, resolve_config  # noqa: E402
-from train.envs import make_eval_task, make_train_env  # noqa: E402
 
 CURRENT = {"speed_mps": 0.3, "direction_rad": 1.2}
 TINY = [

@@ -231,7 +231,7 @@ def test_loaded_policy_flies_an_episode(learned_run):
     # two distinct modules: the leader's and the followers' actions come from different nets
     assert not np.allclose(first["leader_0"], first["follower_1"])
     # batched task (the benchmark's path): the same actions as the dict form
-    from train.envs import make_eval_task
+    from baselines.env_factory import make_eval_task
 
     task = make_eval_task("formation", 2, TINY_OPTIONS)
     batch_policy = RLlibPolicy.load(out / "checkpoint", task)

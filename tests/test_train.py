@@ -187,7 +187,7 @@ def test_follower_model_drives_its_learner_only(runs):
 
 
 def test_trained_policy_on_a_batched_task(runs):
-    from train.envs import make_eval_task
+    from baselines.env_factory import make_eval_task
 
     task = make_eval_task("formation", 3, SHORT)
     policy = TrainedPolicy.load(runs["formation_shared"], task)
@@ -606,6 +606,6 @@ def test_every_shipped_config_trains_and_evaluates(tmp_path, name):
 
 
 def make_eval_task_for(result: dict):
-    from train.envs import make_eval_task
+    from baselines.env_factory import make_eval_task
 
     return make_eval_task(result["kind"], 1, result["eval_options"])

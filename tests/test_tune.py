@@ -37,7 +37,7 @@ def test_same_seed_same_trials_other_seed_other_trials():
 
 
 def test_tuner_episodes_use_only_tuning_seeds(monkeypatch):
-    import train.evaluation as ev
+    import baselines.evaluation as ev
 
     seen: list[int] = []
     real = ev.run_episodes

@@ -7,7 +7,7 @@
   count when the episode ended; ``lost``: empty when the env does not report it; ``wall_s``:
   seconds since the start of this training session, so it restarts on ``--resume``).
 * :class:`PeriodicEvalCallback` evaluates the current model every ``every_steps`` transitions on
-  the fixed seeded validation episodes (:func:`train.evaluation.run_episodes`), appends the
+  the fixed seeded validation episodes (:func:`baselines.evaluation.run_episodes`), appends the
   metrics to ``eval_log.csv``, records them in SB3's logger (``eval/...``) and, when the
   model is the best so far, calls ``on_best(model, metrics)`` (the training program saves
   ``best_model.zip`` there). Best: the smallest share of lost episodes first (a model that loses

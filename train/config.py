@@ -57,7 +57,9 @@ Layout (see ``train/configs/*.yaml`` for commented examples)::
 Unknown keys anywhere raise ``ValueError`` naming them and the accepted ones; env options are
 checked by building the env's options dataclass, hyperparameters against the signature of the
 SB3 class. :func:`apply_overrides` sets dotted keys (``algo.hyperparameters.n_steps=512``, the
-command line's ``--set``); :func:`resolve_device` checks that a torch device exists here.
+command line's ``--set``); :func:`resolve_device` checks that a torch device exists here (it
+and the env-options check :func:`check_env_options` live in :mod:`baselines.env_options`, which
+the benchmark shares).
 Nothing here imports torch or stable_baselines3 at import time.
 """
 
@@ -73,6 +75,14 @@ from typing import Any
 import numpy as np
 
 from baselines.config_files import check_keys, check_min_int, load_yaml, safe_load
+from baselines.env_options import (
+    RESIDUAL_BASE,
+    available_devices,
+    check_env_options,
+    options_class,
+    resolve_device,
+    split_residual,
+)
 
 __all__ = [
     "RESIDUAL_BASE",
@@ -83,6 +93,7 @@ __all__ = [
     "algo_class",
     "apply_overrides",
     "available_devices",
+    "check_env_options",
     "load_config",
     "options_class",
     "resolve_config",
@@ -91,8 +102,6 @@ __all__ = [
 ]
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
-#: the residual env kinds and the kind whose env (and options) each one wraps
-RESIDUAL_BASE = {"pipeline_residual": "pipeline", "formation_residual": "formation_shared"}
 KINDS = ("pipeline", "formation_follower", "formation_shared", *RESIDUAL_BASE, "leader_gate")
 #: kinds with an analytic leader and learned followers (``env.leader_variant`` applies)
 SHARED_KINDS = ("formation_shared", "formation_residual")
@@ -131,7 +140,7 @@ EVAL_DEFAULTS: dict[str, Any] = {
     "test_seed": 50_000,
     "test_episodes": None,
 }
-#: metrics of train.evaluation.episode_metrics a run may select its best model by
+#: metrics of baselines.evaluation.episode_metrics a run may select its best model by
 SELECT_METRICS = (
     "mean_abs_y_e_m",
     "steady_abs_y_e_m",
@@ -159,40 +168,6 @@ def default_select_metric(kind: str) -> str:
     if kind == "leader_gate":
         return "gate_cost"
     return "mean_abs_y_e_m" if RESIDUAL_BASE.get(kind, kind) == "pipeline" else "mean_abs_delta_s_m"
-
-
-def options_class(kind: str) -> type:
-    """The options dataclass of an env kind (its ``from_kwargs`` validates the env options)."""
-    from auv_envs.tasks.options import (
-        FormationFollowerOptions,
-        FormationOptions,
-        PipelineFollowingOptions,
-    )
-
-    return {
-        "pipeline": PipelineFollowingOptions,
-        "formation_follower": FormationFollowerOptions,
-        "formation_shared": FormationOptions,
-        "leader_gate": FormationOptions,
-    }[RESIDUAL_BASE.get(kind, kind)]
-
-
-def split_residual(kind: str, options: Mapping[str, Any]):
-    """``(env options without 'residual', ResidualSpec or None)``: the spec of a residual kind
-    (``options['residual']``, defaults where absent); ``ValueError`` for a ``residual`` key on
-    another kind."""
-    opts = dict(options)
-    raw = opts.pop("residual", None)
-    if kind not in RESIDUAL_BASE:
-        if raw is not None:
-            raise ValueError(
-                f"env.options.residual applies to the env kinds {list(RESIDUAL_BASE)} only, "
-                f"not {kind!r}"
-            )
-        return opts, None
-    from agents.residual import ResidualSpec
-
-    return opts, ResidualSpec.from_mapping(raw)
 
 
 def algo_class(name: str) -> type:
@@ -237,15 +212,6 @@ def as_mapping(section: str, value: Any) -> dict[str, Any]:
     if not isinstance(value, Mapping):
         raise ValueError(f"'{section}' must be a mapping, got {type(value).__name__}")
     return dict(value)
-
-
-def check_env_options(kind: str, options: Mapping[str, Any], section: str = "env.options"):
-    """Build the env's options from ``options``; errors name ``section`` and the bad keys."""
-    try:
-        options, _ = split_residual(kind, options)
-        return options_class(kind).from_kwargs(**options)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{section}: {e}") from None
 
 
 #: hyperparameters that may be a linear schedule, ``"lin_<start>"`` (RL Zoo's notation)
@@ -480,41 +446,3 @@ def apply_overrides(raw: Mapping[str, Any], overrides: list[str]) -> dict[str, A
             node = child
         node[parts[-1]] = value
     return cfg
-
-
-def available_devices() -> list[str]:
-    """The torch devices usable here: ``cpu``, then ``cuda``, ``cuda:0``, ... and ``mps``."""
-    import torch
-
-    devices = ["cpu"]
-    if torch.cuda.is_available():
-        devices += ["cuda", *(f"cuda:{i}" for i in range(torch.cuda.device_count()))]
-    mps = getattr(torch.backends, "mps", None)
-    if mps is not None and mps.is_available():
-        devices.append("mps")
-    return devices
-
-
-def resolve_device(name: str) -> str:
-    """The device to train on: ``name`` if torch can use it here (``"auto"``: ``cuda`` if
-    available, else ``cpu``); ``ValueError`` naming the available ones otherwise (SB3 itself
-    falls back to the CPU silently)."""
-    import torch
-
-    available = available_devices()
-    if name == "auto":
-        return "cuda" if "cuda" in available else "cpu"
-    try:
-        torch.device(name)
-    except (RuntimeError, TypeError):
-        raise ValueError(
-            f"device {name!r} is not a torch device name; accepted: auto, cpu, cuda, cuda:N, "
-            f"mps; available here: {', '.join(available)}"
-        ) from None
-    if name not in available:
-        build = "" if torch.version.cuda else ", a build without CUDA"
-        raise ValueError(
-            f"device {name!r} is not available here (torch {torch.__version__}{build}); "
-            f"available: {', '.join(available)}"
-        )
-    return name

@@ -64,11 +64,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def evaluate_shipped(folder: Path, episodes: int | None = None) -> dict[str, Any]:
     """Evaluate the model of ``folder`` (a shipped model or a run) on the test episodes of its
     config (``episodes`` of them from ``eval.test_seed``; default: as in its
-    ``evaluation.json``); returns its metrics (``train.evaluation.episode_metrics``)."""
+    ``evaluation.json``); returns its metrics (``baselines.evaluation.episode_metrics``)."""
     import torch
 
     from agents.trained import TrainedPolicy  # loads leader_gate models too
-    from train.envs import make_eval_task
+    from baselines.env_factory import make_eval_task
     from train.train_sb3 import policy_metrics
 
     folder = Path(folder)

@@ -43,7 +43,7 @@ Writes into ``--out`` (nothing before the config is validated and Ray is importa
   policy the return and the learner's ``vf_loss``, ``vf_loss_unclipped``, ``vf_explained_var``,
   ``policy_loss``, ``entropy``, ``mean_kl_loss``;
 * ``eval.json``: the trained policies (``agents.RLlibPolicy``, deterministic) and the analytic
-  controller (both speed laws) on the same seeded formation episodes (``train.evaluation``).
+  controller (both speed laws) on the same seeded formation episodes (``baselines.evaluation``).
 
 ``agents.rllib_policy.RLlibPolicy.load(DIR, env)`` acts with the trained policies.
 """
@@ -506,12 +506,12 @@ def _versions() -> dict[str, str]:
 
 def evaluate(cfg: dict[str, Any], checkpoint: Path) -> dict[str, Any]:
     """The checkpoint's policies and the analytic controller (both speed laws) on the config's
-    seeded formation episodes (one batched task per policy): ``train.evaluation`` metrics,
+    seeded formation episodes (one batched task per policy): ``baselines.evaluation`` metrics,
     returns unscaled and averaged over the followers."""
     from agents import AnalyticPolicy
     from agents.rllib_policy import RLlibPolicy
-    from train.envs import make_eval_task
-    from train.evaluation import episode_metrics, run_episodes
+    from baselines.env_factory import make_eval_task
+    from baselines.evaluation import episode_metrics, run_episodes
 
     ev = cfg["eval"]
     options = {**cfg["env"]["options"], **ev["options"]}

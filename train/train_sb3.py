@@ -61,6 +61,8 @@ import numpy as np
 from agents.trained import load_obs_normalizer, obs_stats_path, policy_of
 from baselines.cli import ArgumentParser, check_out_dir, run_main
 from baselines.config_files import load_yaml, save_yaml
+from baselines.env_factory import make_eval_task, make_train_env
+from baselines.evaluation import episode_metrics, run_episodes
 from train.config import (
     ACTIVATIONS,
     CONFIG_DIR,
@@ -73,8 +75,6 @@ from train.config import (
     resolve_config,
     resolve_device,
 )
-from train.envs import make_eval_task, make_train_env
-from train.evaluation import episode_metrics, run_episodes
 
 __all__ = ["Plan", "evaluate_policies", "main", "parse_args", "prepare", "train"]
 
@@ -169,7 +169,7 @@ def reference_policies(kind: str, task) -> dict[str, Any]:
 
 
 def policy_metrics(cfg: dict[str, Any], task, policy, seeds) -> dict[str, Any]:
-    """The figures of merit (:func:`train.evaluation.episode_metrics`, plus ``gate_cost`` for a
+    """The figures of merit (:func:`baselines.evaluation.episode_metrics`, plus ``gate_cost`` for a
     gate) of ``policy`` on one episode per sub-env of ``task`` from ``seeds``; the returns are
     those of the agents the config's kind learns."""
     ro = run_episodes(task, policy, seeds)

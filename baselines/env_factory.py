@@ -27,7 +27,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from train.config import RESIDUAL_BASE, check_env_options, split_residual
+from baselines.env_options import RESIDUAL_BASE, check_env_options, split_residual
 
 __all__ = ["EVAL_INFO", "make_eval_task", "make_train_env"]
 
