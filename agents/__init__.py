@@ -1,6 +1,7 @@
 """The paper's analytic leader-follower controllers, as control laws and as env policies.
 
-* :class:`agents.fleet_controller.FleetController`: the batched control law of the fleet;
+* :class:`auv_envs.control.FleetController`: the batched control law of the fleet (the laws
+  live in :mod:`auv_envs.control`, below the envs; :mod:`agents.controllers` re-exports them);
 * :class:`AnalyticPolicy`: the same law as a policy over the environments' observations
   (``policy = AnalyticPolicy(env, variant="paper" | "feedforward")``, ``policy.reset(seed=...)``,
   ``policy.act(observations)``; ``path_variant="current_aware"`` adds an integral current
@@ -18,10 +19,11 @@
 
 from typing import Any
 
-from agents.analytic_policy import AnalyticCore, AnalyticPolicy
+from agents.analytic_policy import AnalyticPolicy
 from agents.event_trigger import EventTriggerPolicy
 from agents.ilos import ILOSGains, ILOSPolicy
 from agents.lapierre import LapierreGains, LapierrePolicy
+from auv_envs.control import AnalyticCore
 
 __all__ = [
     "AnalyticCore",

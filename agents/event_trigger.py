@@ -60,7 +60,7 @@ from typing import Any
 import numpy as np
 
 from agents.analytic_policy import AnalyticPolicy
-from agents.controllers import CurrentAwareGains, PathFollowingGains
+from auv_envs.control import CurrentAwareGains, PathFollowingGains
 from auv_envs.core.channel import affords_packet, busy_sending, refill_tokens, tdma_may_start
 from auv_envs.core.validation import check_positive, check_range
 

@@ -34,7 +34,7 @@ course error and ``z = y_e + sigma y_int``,
     r = c_c s' + chi_d' - k_psi wrap(psi_e - chi_d),
     chi_d' = -Delta z' / (Delta^2 + z^2),  z' = v_t sin psi_e - c_c s' s_e + sigma y_int',
 
-saturated to ``+-r_max`` of :class:`agents.controllers.PathFollowingGains` (``c_c s'`` is the
+saturated to ``+-r_max`` of :class:`auv_envs.control.PathFollowingGains` (``c_c s'`` is the
 path's turn rate at the virtual target, ``s' = k1 s_e + v_t cos psi_e`` the env's virtual-target
 law; the current is unknown to ``z'``; the sideslip rate is neglected as in the paper's law).
 At the dynamic level the commands go through the model's inner loop, as the paper's law does;
@@ -47,7 +47,7 @@ path following of underactuated marine craft", IFAC MCMC 2003), with the gains o
 State: one ``y_int`` per env and agent, updated at every ``act`` with the env's ``dt_s``
 (``y_int + dt y_int'``, after the command is computed; above dt 0.1 s the command and
 ``y_int'`` are averaged along the closed loop predicted over the step, as for the paper's law:
-:mod:`agents.controllers.sampled`, docs/method.md, section 9), cleared by
+:mod:`auv_envs.control.sampled`, docs/method.md, section 9), cleared by
 ``policy.reset()`` or, for the auto-reset envs of a vector env, ``policy.reset(envs=mask)`` (see
 :meth:`agents.AnalyticPolicy.reset`).
 """
@@ -59,8 +59,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.analytic_policy import AnalyticCore, AnalyticPolicy
-from agents.controllers import PathFollowingGains, speed_command
+from agents.analytic_policy import AnalyticPolicy
+from auv_envs.control import AnalyticCore, PathFollowingGains, speed_command
 from auv_envs.core.frenet import wrap_angle
 from auv_envs.core.validation import check_positive, check_range
 from auv_envs.core.vehicles import DynamicModel, UnderactuatedModel

@@ -86,14 +86,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.analytic_policy import AnalyticCore, AnalyticPolicy
-from agents.controllers import PathFollowingGains
-from agents.controllers.path_following import (
+from agents.analytic_policy import AnalyticPolicy
+from agents.ilos import ILOSCore
+from auv_envs.control import AnalyticCore, PathFollowingGains
+from auv_envs.control.path_following import (
     approach_angle,
     sin_difference_quotient,
     speed_command,
 )
-from agents.ilos import ILOSCore
 from auv_envs.core import state as st
 from auv_envs.core.frenet import wrap_angle
 from auv_envs.core.validation import check_positive, check_range
@@ -241,7 +241,7 @@ class LapierreCore(AnalyticCore):
         """Speed commands ``(E*K, V)`` (m/s) of the coordination law at the observed state
         (fallback rows: the feed-forward law with the slot as the leader's position, as in
         AnalyticCore); evaluated once per step, not averaged over it like the sampled-data
-        laws of :mod:`agents.controllers.sampled`."""
+        laws of :mod:`auv_envs.control.sampled`."""
         ctl, fb = self.controller, self.fallback
         v_d, v_d_dot, _ = ctl.desired_speeds(inp, s_dot)
         if fb is not ctl and fallback.any():

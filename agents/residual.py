@@ -35,8 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.analytic_policy import AnalyticCore, mission_speed_source
-from agents.controllers import PATH_VARIANTS, VARIANTS
+from auv_envs.control import PATH_VARIANTS, VARIANTS
+from auv_envs.control.analytic import AnalyticCore, mission_speed_source
 
 __all__ = [
     "DEFAULT_SCALE",

@@ -10,7 +10,7 @@ from typing import Any
 
 import yaml
 
-from agents.controllers import CoordinationGains, PathFollowingGains
+from auv_envs.control import CoordinationGains, PathFollowingGains
 from auv_envs.core.config import SimConfig
 from auv_envs.yaml_io import safe_load
 

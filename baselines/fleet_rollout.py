@@ -2,7 +2,7 @@
 
 This is the paper reproduction's engine: the controller reads the simulator's observables
 directly (with continuous, lossless reception of s_1, as the paper assumes). The environments
-(`auv_envs.envs`) run the same :class:`agents.fleet_controller.FleetController` through their
+(`auv_envs.envs`) run the same :class:`auv_envs.control.FleetController` through their
 observations instead.
 """
 
@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.controllers import CoordinationGains, PathFollowingGains
-from agents.fleet_controller import FleetController, FleetInputs
+from auv_envs.control import CoordinationGains, PathFollowingGains
+from auv_envs.control.fleet_controller import FleetController, FleetInputs
 from auv_envs.core import state as st
 from auv_envs.core.config import SimConfig, vehicle_names
 from auv_envs.core.simulator import Simulator

@@ -5,7 +5,7 @@ Per vehicle and per step the kernel
 1. reads the Frenet errors of the vehicle from its state (path look-up at its virtual target, the
    same arithmetic as :func:`auv_envs.core.kernels` ``observe_kernel``);
 2. computes the path-following commands inline: the yaw-rate law of
-   :func:`agents.controllers.path_following.yaw_rate_command` (paper eq. 8 corrected, with the
+   :func:`auv_envs.control.path_following.yaw_rate_command` (paper eq. 8 corrected, with the
    sinc form of the sin-difference quotient, ``beta' = 0``) and the constant leader speed
    command ``clip(v_1^d, v_min, v_max)`` (``speed_command`` with ``v_d' = 0``), then saturates
    both to the actuator limits (``VehicleModel.saturate``);
@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from agents.controllers import PathFollowingGains
+from auv_envs.control import PathFollowingGains
 from auv_envs.core import kernels
 from auv_envs.core.config import SimConfig
 from auv_envs.core.simulator import Simulator
@@ -47,7 +47,7 @@ if HAVE_NUMBA:
 
     @numba.njit(cache=True, nogil=True)
     def yaw_rate_law(s_e, y_e, psi_e, v_t, curvature, s_dot, k2, theta_a, k_delta, r_max):
-        """Scalar form of ``agents.controllers.yaw_rate_command`` (``beta' = 0``)."""
+        """Scalar form of ``auv_envs.control.yaw_rate_command`` (``beta' = 0``)."""
         sgn = -1.0 if v_t < 0.0 else 1.0
         th = math.tanh(k_delta * y_e)
         delta = -sgn * theta_a * th

@@ -157,7 +157,7 @@ def _gates(raw: Any) -> list[dict[str, Any]]:
 
 def resolve_config(raw: dict[str, Any], quick: bool = False) -> dict[str, Any]:
     """The validated config with defaults filled in (``quick``: the reduced grid applied)."""
-    from agents.controllers import VARIANTS
+    from auv_envs.control import VARIANTS
 
     cfg = dict(raw)
     check_keys("top level", cfg, TOP_KEYS)

@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.controllers import CoordinationGains, PathFollowingGains
+from auv_envs.control import CoordinationGains, PathFollowingGains
 from auv_envs.core.config import SimConfig
 from auv_envs.core.simulator import build_paths
 from auv_envs.core.validation import check_range

@@ -237,8 +237,8 @@ def resolve_config(raw: dict[str, Any], policy: str, args: argparse.Namespace | 
 def _with_k1(path_gains, task):
     """``path_gains`` with ``k1`` = the task's ``virtual_target_gain`` (the simulator's) and
     ``v_max`` raised to the mission's speed limit where that is higher
-    (:func:`agents.analytic_policy.mission_speed_limit`; 1.5 m/s at the default mission)."""
-    from agents.analytic_policy import mission_speed_limit
+    (:func:`auv_envs.control.analytic.mission_speed_limit`; 1.5 m/s at the default mission)."""
+    from auv_envs.control.analytic import mission_speed_limit
     from auv_envs.core.pipelines import make_pipeline
 
     inner = getattr(task, "inner", task)
@@ -256,7 +256,7 @@ def gains_from_params(policy: str, params: dict[str, float], cfg: dict[str, Any]
     :data:`SPACE_NAMES`): ``analytic``: ``path_gains``, ``k_v``; ``ilos``: ``gains``;
     ``event``: ``threshold_m`` (+ the analytic gains and ``max_interval_s`` of ``cfg``)."""
     from agents import ILOSGains
-    from agents.controllers import PathFollowingGains
+    from auv_envs.control import PathFollowingGains
 
     if policy == "analytic":
         p = {k: v for k, v in params.items() if k != "k_v"}
@@ -302,7 +302,7 @@ def load_tuned(name: str, directory: str | Path | None = None) -> dict[str, Any]
     ``ilos``: ``{gains: ILOSGains}``; ``event``: ``{path_gains, k_v, threshold_m,
     max_interval_s}``. ``directory``: default :data:`TUNED_DIR`."""
     from agents import ILOSGains
-    from agents.controllers import PathFollowingGains
+    from auv_envs.control import PathFollowingGains
 
     if name not in POLICIES:
         raise ValueError(f"tuned gains name must be one of {list(POLICIES)}, got {name!r}")
@@ -332,7 +332,7 @@ def make_tuned_policy(name: str, task, directory: str | Path | None = None):
 # ---------------------------------------------------------------------- objective
 def scenario_cost(cfg: dict[str, Any], sc: dict[str, Any], kwargs: dict[str, Any]) -> float:
     """The objective of one scenario (module docstring) for the gains ``kwargs``."""
-    from baselines.benchmark import make_task
+    from baselines.env_factory import make_task
     from baselines.evaluation import episode_metrics, run_episodes
 
     task = make_task(sc["env"], sc["episodes"], sc["options"])

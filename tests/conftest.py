@@ -1,7 +1,7 @@
 """Shared helpers for the tests: the closed loop of the paper reproduction, and the exact
 comparison of step results.
 
-The loop is the one every consumer of :class:`agents.fleet_controller.FleetController` runs: read
+The loop is the one every consumer of :class:`auv_envs.control.FleetController` runs: read
 the simulator's observables, pack them into :class:`FleetInputs` (the leader's along-path length
 is its own virtual-target arc length, the leader flies the pipeline itself), ask for commands,
 step.
@@ -14,8 +14,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from agents.controllers import CoordinationGains, PathFollowingGains
-from agents.fleet_controller import FleetController, FleetInputs
+from auv_envs.control import CoordinationGains, PathFollowingGains
+from auv_envs.control.fleet_controller import FleetController, FleetInputs
 from auv_envs.core import state as st
 from auv_envs.core.config import SimConfig
 from auv_envs.core.simulator import Simulator

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from agents.controllers import CoordinationGains, PathFollowingGains
-from agents.fleet_controller import FleetController
+from auv_envs.control import CoordinationGains, PathFollowingGains
+from auv_envs.control.fleet_controller import FleetController
 from auv_envs.core import pipelines
 from auv_envs.core.config import SimConfig, StartConfig
 from auv_envs.core.geometry import offset_table, table_from_waypoints

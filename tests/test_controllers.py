@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import make_controller, run_closed_loop
 
-from agents.controllers import (
+from auv_envs.control import (
     CoordinationGains,
     PathFollowingGains,
     approach_angle,

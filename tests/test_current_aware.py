@@ -13,7 +13,8 @@ import pytest
 
 import auv_envs  # noqa: F401
 from agents import AnalyticPolicy
-from agents.controllers import (
+from auv_envs import formation_v0
+from auv_envs.control import (
     CurrentAwareGains,
     PathFollowingGains,
     approach_angle,
@@ -21,8 +22,7 @@ from agents.controllers import (
     integrate_current_estimate,
     yaw_rate_command,
 )
-from agents.fleet_controller import FleetController, FleetInputs
-from auv_envs import formation_v0
+from auv_envs.control.fleet_controller import FleetController, FleetInputs
 from auv_envs.core import pipelines
 from auv_envs.core.vehicles import KinematicModel
 

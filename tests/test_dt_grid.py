@@ -1,5 +1,5 @@
 """Every accepted dt is controllable: the reference laws (the analytic policy, both path laws,
-and ILOS), sampled for the step they act over (``agents.controllers.sampled``), keep the paper's
+and ILOS), sampled for the step they act over (``auv_envs.control.sampled``), keep the paper's
 behaviour at every dt the env accepts (no collision, path errors and Delta s settled) on the
 paper's mission from the paper's, the far and random starts; a dt above the bound is an error
 naming dt_s and the bound. The full grid with numbers: ``python -m baselines.controllability
@@ -13,9 +13,9 @@ import pytest
 
 import auv_envs  # noqa: F401
 from agents import AnalyticPolicy
-from agents.controllers.sampled import prediction_substeps, step_average
 from agents.ilos import ILOSPolicy
 from auv_envs import formation_v0
+from auv_envs.control.sampled import prediction_substeps, step_average
 from auv_envs.core.config import MAX_DT_S, MAX_DYNAMIC_DT_S, SimConfig
 from auv_envs.tasks import FormationOptions, FormationTask
 from baselines.controllability import FAR_START, RANDOM_START

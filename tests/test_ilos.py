@@ -12,9 +12,9 @@ import pytest
 
 import auv_envs  # noqa: F401
 from agents import AnalyticPolicy, ILOSGains, ILOSPolicy
-from agents.controllers import PathFollowingGains
 from agents.ilos import ilos_yaw_rate_command
 from auv_envs import formation_v0
+from auv_envs.control import PathFollowingGains
 
 G = PathFollowingGains()
 #: a straight pipeline heads east (0 rad): a current flowing north crosses it, to the left

@@ -13,13 +13,13 @@ from test_underactuated import _steady_turn  # the same held-rudder turn
 
 import auv_envs  # noqa: F401  (registers the envs)
 from agents import AnalyticPolicy, ILOSGains, ILOSPolicy, LapierreGains, LapierrePolicy
-from agents.controllers import PathFollowingGains
 from agents.lapierre import (
     LapierreCore,
     full_rudder_curvature,
     lapierre_course_rate,
     lapierre_lyapunov,
 )
+from auv_envs.control import PathFollowingGains
 from auv_envs.core.vehicles import UnderactuatedModel
 
 #: 10 m left of the paper pipeline's start, heading east (45 deg off the first leg), at 1 m/s

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import agents
-from agents.controllers import PathFollowingGains
 from auv_envs import formation_v0
+from auv_envs.control import PathFollowingGains
 from auv_envs.core.mission import controller_speed_limit, fleet_speed_demand
 
 SCHEDULE = [[0, 1.0], [60, 0.3], [120, 1.4], [200, 0.0]]

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.controllers import PathFollowingGains, speed_command, yaw_rate_command
+from auv_envs.control import PathFollowingGains, speed_command, yaw_rate_command
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the tiny run must stay below this (seconds, wall clock, enforced by the subprocess timeout);

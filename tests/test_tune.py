@@ -12,7 +12,7 @@ import yaml
 pytest.importorskip("optuna")
 
 from agents import AnalyticPolicy, EventTriggerPolicy, ILOSGains, ILOSPolicy  # noqa: E402
-from agents.controllers import PathFollowingGains  # noqa: E402
+from auv_envs.control import PathFollowingGains  # noqa: E402
 from baselines import benchmark, tune  # noqa: E402
 from baselines.config_files import CONFIG_DIR, load_yaml  # noqa: E402
 

@@ -40,7 +40,7 @@ from auv_envs.core.vehicles import ACTUATIONS, MODELS, DynamicParams, HeaveParam
 PAPER_INITIAL_POSITIONS_M = ((30.0, -30.0, 5.0), (20.0, -30.0, 0.0), (40.0, -30.0, 0.0))
 #: largest accepted time step (s); the models substep internally below it. At every accepted
 #: step the reference laws (``agents.AnalyticPolicy``, ``agents.ilos.ILOSPolicy``, sampled for
-#: the step they act over: ``agents.controllers.sampled``) keep the paper's behaviour: no
+#: the step they act over: ``auv_envs.control.sampled``) keep the paper's behaviour: no
 #: collision, path errors and Delta s settled, from the paper's, the far and random starts
 #: (``python -m baselines.controllability dt``; docs/method.md, section 9).
 MAX_DT_S = 2.0

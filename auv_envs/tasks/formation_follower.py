@@ -1,7 +1,7 @@
 """One learning follower inside the formation (layer 3 of ``FormationFollower-v0``).
 
 The other vehicles (the leader and the other followers) are driven by the reference policy
-(:class:`agents.analytic_policy.AnalyticCore`, speed law ``reference_variant``) from their own
+(:class:`auv_envs.control.analytic.AnalyticCore`, speed law ``reference_variant``) from their own
 observations; the channel, its budget and every other rule are those of
 :class:`~auv_envs.tasks.formation.FormationTask`. Arrays have ``n_agents = 1`` (the learner).
 """
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from auv_envs.control.analytic import AnalyticCore, mission_speed_source
 from auv_envs.tasks.actions import check_actions
 from auv_envs.tasks.base import take_rows
 from auv_envs.tasks.formation import FormationTask
@@ -22,9 +23,6 @@ class FormationFollowerTask:
     """The formation task seen by follower ``options.learner`` alone, ``num_envs`` copies."""
 
     def __init__(self, options: FormationFollowerOptions | None = None, num_envs: int = 1):
-        # agents depends on auv_envs, not back
-        from agents.analytic_policy import AnalyticCore, mission_speed_source
-
         options = options if options is not None else FormationFollowerOptions()
         if not isinstance(options, FormationFollowerOptions):
             raise TypeError(f"options must be FormationFollowerOptions, got {type(options)}")

@@ -93,6 +93,7 @@ import numpy as np
 
 from auv_envs.core import state as st
 from auv_envs.core.frenet import wrap_angle  # noqa: F401  (re-exported for policies)
+from auv_envs.core.message_age import AGE_BOUND, AGE_SCALE
 from auv_envs.core.simulator import Simulator, observables_of
 from auv_envs.tasks import kernels as tk
 
@@ -105,8 +106,6 @@ SPEED_SCALE = 2.0
 YAW_RATE_SCALE = 0.25
 CURV_SCALE = 1.0 / 16.0
 DEPTH_SCALE = 16.0
-AGE_SCALE = 4.0
-AGE_BOUND = 16.0
 FINE_COURSE_DISTANCE_M = 5.0  # psi_e_fine = tanh(psi_e / (f / this))
 
 

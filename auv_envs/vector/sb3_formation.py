@@ -85,6 +85,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvStepReturn,
 )
 
+from auv_envs.control.analytic import AnalyticCore, mission_speed_source
 from auv_envs.envs._common import check_seed
 from auv_envs.tasks.options import FormationOptions
 from auv_envs.vector.formation_vector import FormationVectorEnv
@@ -146,9 +147,6 @@ class FormationSB3VecEnv(VecEnv):
         self.info_keys = tuple(info_keys)
         self._leader = None
         if not self.learn_leader:
-            from agents import AnalyticCore  # lazy: agents is a layer above the envs
-            from agents.analytic_policy import mission_speed_source
-
             t = ve.task
             self._leader = AnalyticCore(t.options, t.layout, t.action_map, leader_variant,
                                         leader_speed_source=mission_speed_source(t))  # fmt: skip

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.controllers.gains import CurrentAwareGains, PathFollowingGains
+from auv_envs.control.gains import CurrentAwareGains, PathFollowingGains
 
 
 def approach_angle(

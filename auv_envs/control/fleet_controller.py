@@ -14,17 +14,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.controllers import (
-    CoordinationGains,
-    CurrentAwareGains,
-    PathFollowingGains,
-    coordination_error,
+from auv_envs.control.coordination import coordination_error, follower_desired_speed
+from auv_envs.control.gains import CoordinationGains, CurrentAwareGains, PathFollowingGains
+from auv_envs.control.path_following import (
     current_aware_yaw_rate_command,
-    follower_desired_speed,
     speed_command,
     yaw_rate_command,
 )
-from agents.controllers.sampled import step_average
+from auv_envs.control.sampled import step_average
 from auv_envs.core.geometry import PathTable
 from auv_envs.core.vehicles import DynamicModel, VehicleModel
 
@@ -68,8 +65,8 @@ class FleetController:
             stateless).
         control_period_s: the step (s) each command is held for (the env's ``dt_s``), or None
             (default): the continuous law evaluated once. With a period longer than
-            :data:`agents.controllers.sampled.MAX_PREDICTION_STEP_S` the commands are the
-            sampled-data law of :mod:`agents.controllers.sampled` (the yaw-rate and speed
+            :data:`auv_envs.control.sampled.MAX_PREDICTION_STEP_S` the commands are the
+            sampled-data law of :mod:`auv_envs.control.sampled` (the yaw-rate and speed
             commands and the laws' state rates averaged along the closed loop predicted over
             the step), so that the held commands keep
             the continuous law's behaviour. The dynamic model's inner loop is not sampled (its
@@ -176,7 +173,7 @@ class FleetController:
         ``speed_law(x, c1, s_dot) -> v_cmd`` on the same state (default
         :meth:`speed_commands` of ``x["delta_s"]``). Without a control period (or with one
         substep) the laws are evaluated once; otherwise
-        :func:`agents.controllers.sampled.step_average` averages them along their closed loop
+        :func:`auv_envs.control.sampled.step_average` averages them along their closed loop
         predicted over the period, ``Delta s`` moving at ``(1 - d c_c1) v_1^d - s'``.
         """
         g = self.path_gains
@@ -309,6 +306,6 @@ class FleetController:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """As :meth:`commands`, plus ``C_hat'`` (E, V, 2) (m/s^2) of the current_aware law
         (None for the paper's law); integrate it with
-        :func:`agents.controllers.integrate_current_estimate`."""
+        :func:`auv_envs.control.path_following.integrate_current_estimate`."""
         kin, delta_s, rate = self._kinematic(inp)
         return self._to_model(inp, kin), delta_s, rate

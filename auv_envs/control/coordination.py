@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.controllers.gains import CoordinationGains, PathFollowingGains
+from auv_envs.control.gains import CoordinationGains, PathFollowingGains
 from auv_envs.core.geometry import PathTable, along_path_map
 
 

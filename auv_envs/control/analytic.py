@@ -1,0 +1,373 @@
+"""The batched core of the paper's analytic controllers: observations -> normalised actions.
+
+:class:`AnalyticCore` maps a batch of a task's observations to its actions for one task's layout;
+:class:`agents.AnalyticPolicy` wraps it for every env interface, and the envs fly their
+reference vehicles with it (``FormationFollower-v0``'s other vehicles, the analytic leader of
+:class:`auv_envs.vector.FormationSB3VecEnv`).
+
+What it uses: the observation (:mod:`auv_envs.tasks.observations`: its exact components give
+s_e, y_e, psi_e, u, v, r, c_c, s and, for followers, the received leader arc length s_1 with its
+age) and the mission plan (the pipeline, the offsets d and l0, the leader speed v_1^d, the
+gains, the vehicle model's limits and parameters, all from the env's options), never the
+simulator's state. The speed commands are saturated at ``v_max`` = :func:`mission_speed_limit`
+(1.5 m/s, the paper's, at the default mission; raised with the leader's highest mission speed,
+so that the outer follower on the tightest bend keeps headroom, up to the vehicle's top speed);
+with a mission speed profile (the formation's ``inspection_stops`` /
+``speed_schedule``) the leader also reads its mission speed now from the task
+(``task.leader_speed_now()``, mission data known to the leader only) and flies it, while the
+followers keep the nominal v_1^d. Between receptions a follower predicts
+``s_1 = s_1(t_rx) + v_1^d * age``
+(``age`` = time since reception). Before its first reception (``never`` flag of the leader's
+message set) it assumes the leader is exactly where its own slot puts it: it maps its own
+virtual target onto the pipeline, ``sigma_n(s) = s + d (psi_F(s) - psi_F1(0))`` (its generalised
+along-path length, the inverse of ``g_n``; ``psi_F(s)`` is its lane's tangent angle, equal to the
+pipeline's at ``sigma_n``), and takes ``s_1 = sigma_n + l0``, so ``Delta s = 0``; it then flies
+its lane at the mission speed with the feed-forward law, ``v_n^d = (1 - d c_c1(sigma_n)) v_1^d``
+(``d`` positive left, ``c_c1`` positive for a left turn: the inner lane is shorter), whichever
+variant is selected (the paper assumes continuous reception and has no fallback); the speed-rate
+term of the law then pulls its target speed ``s_n'`` toward that value too, as if the leader were
+in the slot and moving at ``v_1^d``. The same fallback applies once the age observation is
+saturated (``age >= AGE_BOUND * AGE_SCALE = 64 s``): the true age is then unknown, and
+dead-reckoning from a frozen age would make the follower stop and lose its lane's progress.
+
+Leader failure (the env's ``leader_failure_time``): every follower applies the env's takeover
+rule to what it hears. It coordinates with the lowest-numbered vehicle whose messages have not
+been missing for ``leader_timeout_s`` (a leader not heard since the episode's start counts as
+missing since then; a follower never heard from counts as alive, it only transmits once it
+leads): with
+``Delta s = g_n(sigma_L - (l0_n - l0_L)) - s_n`` from that vehicle's broadcast ``sigma_L``. When
+no lower-numbered vehicle is alive, the follower itself leads: it flies its own lane at the
+mission speed (the fallback above) and opens its transmit gate, broadcasting its generalised
+along-path length. The lanes stay as they are, so the fleet keeps the lanes' lateral clearance
+from a stopped leader. The commands come from
+:class:`auv_envs.control.fleet_controller.FleetController` (dynamic level: through
+``DynamicModel.inner_loop``) and are mapped back to normalised actions by the inverse of the
+env's action map. The leading vehicle opens its transmit gate at every step (the paper's
+continuous broadcast, thinned by ``broadcast_period_s``), the others keep theirs closed; in
+``"learned"`` message mode it sends its generalised along-path length / arc_scale_m (for the
+leader, its own s), which the followers decode as s_1.
+
+Actions are float64 (the action spaces are float32 Boxes; the envs accept both), so the
+reconstruction loses no precision.
+
+The commands are held for the env's step ``dt_s``: above 0.1 s they are the sampled-data
+laws of :mod:`auv_envs.control.sampled` (the yaw-rate and speed commands averaged along the
+laws' closed loop predicted over the step), so that the paper's behaviour holds at every
+accepted dt (docs/method.md, section 9); at dt <= 0.1 s the laws are evaluated once, as
+printed.
+
+``path_variant="current_aware"`` (docs/method.md, section 8) replaces the path-following law of
+the leader and the followers by one with an integral current estimate and crab-angle
+compensation; the speed law (``variant``) is unchanged. It needs the path's tangent angle, which
+it reads from the observation as ``psi_F = psi_B + beta - psi_e`` (``psi_B`` from ``sin_psi``,
+``cos_psi``), so it works on any pipeline. The policy is then stateful: one estimate per env and
+agent, updated at each ``act`` with the env's ``dt_s``, cleared by ``policy.reset()`` (all envs)
+or ``policy.reset(envs=mask)``; ``act`` cannot see a vector env's auto-reset (see
+:meth:`agents.AnalyticPolicy.reset`). The default (``path_variant="paper"``) is stateless and
+bit-identical to the law without this option.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from auv_envs.control.fleet_controller import FleetController, FleetInputs
+from auv_envs.control.gains import (
+    PATH_VARIANTS,
+    VARIANTS,
+    CoordinationGains,
+    CurrentAwareGains,
+    PathFollowingGains,
+)
+from auv_envs.control.path_following import integrate_current_estimate
+from auv_envs.core.frenet import speed_and_sideslip
+from auv_envs.core.geometry import PathBank, PathTable, offset_table
+from auv_envs.core.message_age import AGE_BOUND, AGE_SCALE
+from auv_envs.core.mission import controller_speed_limit, peak_mission_speed
+from auv_envs.core.pipelines import make_pipeline
+from auv_envs.core.vehicles import make_model
+
+__all__ = ["AnalyticCore", "mission_speed_limit", "mission_speed_source"]
+
+
+def mission_speed_limit(options, pipeline: PathTable) -> float:
+    """The reference controllers' ``v_max`` (m/s) for a task's mission: 1.5 m/s (the paper's)
+    up to a 1 m/s-like mission, raised with the leader's highest mission speed
+    (``leader_speed_mps`` or the ``speed_schedule``'s peak) so that the follower on the outside
+    of the pipeline's tightest bend keeps headroom, capped at the vehicle's top speed
+    (:func:`auv_envs.core.mission.controller_speed_limit`)."""
+    cfg = options.sim
+    peak = peak_mission_speed(cfg.leader_speed_mps, getattr(options, "speed_profile", None))
+    c_max = float(np.max(np.abs(pipeline.curvature)))
+    return controller_speed_limit(peak, cfg.lateral_offsets_m, c_max, cfg.max_speed_mps)
+
+
+class AnalyticCore:
+    """Batched observation -> action map of the analytic controllers for one task's layout.
+
+    Args:
+        options: the task's options (mission plan: pipeline, offsets, speed, model, k1).
+        layout: the task's :class:`~auv_envs.tasks.observations.ObservationLayout`.
+        action_map: the task's :class:`~auv_envs.tasks.actions.ActionMap`.
+        variant: ``"paper"`` or ``"feedforward"`` follower speed law.
+        path_variant: ``"paper"`` (the printed path-following law, stateless) or
+            ``"current_aware"`` (integral current estimate and crab angle, docs/method.md
+            section 8; stateful: one estimate per env and agent, see :meth:`reset`).
+        current_gains: gains of the ``current_aware`` law (default :class:`CurrentAwareGains`).
+        leader_speed_source: a callable returning the leader's mission speed now ``(E,)``
+            (m/s), e.g. ``FormationTask.leader_speed_now`` with a mission speed profile; the
+            leader's row flies it, the followers keep the nominal v_1^d. None: constant.
+        path_gains: the path-following gains (default: the paper's, ``k1`` from the env's
+            ``virtual_target_gain``, ``v_max`` from the mission, :func:`mission_speed_limit`;
+            a given ``k1`` must equal it).
+        k_v: the followers' speed-adaptation gain (m/s, default
+            :attr:`CoordinationGains.k_v`, the paper's 3.0).
+    """
+
+    def __init__(
+        self,
+        options,
+        layout,
+        action_map,
+        variant: str = "paper",
+        path_gains: PathFollowingGains | None = None,
+        path_variant: str = "paper",
+        current_gains: CurrentAwareGains | None = None,
+        leader_speed_source: Callable[[], np.ndarray] | None = None,
+        k_v: float | None = None,
+    ):
+        if variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+        if path_variant not in PATH_VARIANTS:
+            raise ValueError(f"path_variant must be one of {PATH_VARIANTS}, got {path_variant!r}")
+        cfg = options.sim
+        self.variant = variant
+        #: () -> (E,) the leader's mission speed now (m/s), or None (constant v_1^d)
+        self.leader_speed_source = leader_speed_source
+        self.path_variant = path_variant
+        self.current_gains = (
+            (current_gains or CurrentAwareGains()) if path_variant == "current_aware" else None
+        )
+        self.dt_s = float(cfg.dt_s)
+        #: (E, n_vehicles, 2) current estimates C_hat (m/s, east/north); None until the first act
+        self.current_estimate: np.ndarray | None = None
+        self.layout, self.action_map = layout, action_map
+        self.n_vehicles = cfg.n_vehicles
+        if cfg.n_vehicles > 1 and cfg.pipelines is not None:
+            raise ValueError(
+                "AnalyticPolicy needs the mission's pipeline: the formation must "
+                "use a single pipeline (not pipeline='random' / pipelines=[...])"
+            )
+        spec = cfg.pipeline if cfg.pipelines is None else cfg.pipelines[0]
+        pipeline = make_pipeline(spec, cfg.table_spacing_m)
+        self.d = np.asarray(cfg.lateral_offsets_m, dtype=float)
+        self.l0 = np.asarray(cfg.along_track_offsets_m, dtype=float)
+        self.leader_speed = cfg.leader_speed_mps
+        #: message age after which a silent vehicle counts as failed (s): the env's own figure
+        self.leader_timeout_s = float(getattr(options, "leader_timeout_s", 10.0))
+        gains = path_gains or PathFollowingGains(
+            k1=cfg.virtual_target_gain, v_max=mission_speed_limit(options, pipeline)
+        )
+        model = make_model(cfg.vehicle_model, cfg.kinematic, cfg.dynamic, cfg.heave, cfg.actuation)
+
+        def controller(law: str) -> FleetController:
+            return FleetController(
+                pipeline,
+                self.d,
+                self.l0,
+                cfg.leader_speed_mps,
+                model,
+                gains,
+                CoordinationGains(variant=law) if k_v is None else CoordinationGains(k_v, law),
+                virtual_target_gain=cfg.virtual_target_gain,
+                current_aware=self.current_gains,
+                control_period_s=self.dt_s,
+            )
+
+        self.controller = controller(variant)
+        #: the law of a follower that has received nothing yet (see the module docstring)
+        self.fallback = self.controller if variant == "feedforward" else controller("feedforward")
+        # each vehicle's lane (tangent angles only, for sigma_n(s)); same tables as the simulator
+        self._lanes = PathBank([offset_table(pipeline, float(d)) for d in self.d])
+        self._psi0 = float(pipeline.psi[0])
+        ix, sc = layout.index, layout.scale
+        self._cols = [ix[n] for n in ("s_e", "y_e", "psi_e", "u", "v", "r", "curvature", "s")]
+        self._scales = sc[self._cols]
+        self._msg = layout.shared_start if layout.shared and self.n_vehicles > 1 else None
+        # learned mode: the message is s / arc_scale; arc_length mode: sigma / arc_scale
+        self._msg_scale = layout.arc_scale_m
+        self._s_col = ix["s"]
+        self._heading_cols = [ix["sin_psi"], ix["cos_psi"]]
+
+    def reset(self, envs: np.ndarray | None = None) -> None:
+        """Clear the current estimates of every env (``envs=None``) or of the envs selected by
+        ``envs`` (boolean mask ``(E,)`` or indices): call it for every env whose next
+        observation starts a new episode. No-op for the paper's (stateless) law."""
+        if envs is None:
+            self.current_estimate = None
+            return
+        sel = np.asarray(envs)
+        if sel.dtype != bool and not np.issubdtype(sel.dtype, np.integer) or sel.ndim != 1:
+            raise ValueError(
+                "envs must be a 1-D boolean mask (num_envs,) or an array of env indices, got "
+                f"{envs!r}"
+            )
+        if self.current_estimate is None:
+            return
+        E = self.current_estimate.shape[0]
+        if sel.dtype == bool and sel.shape != (E,):
+            raise ValueError(f"envs mask must have shape ({E},), got {sel.shape}")
+        if sel.dtype != bool and sel.size and (sel.min() < -E or sel.max() >= E):
+            raise ValueError(f"envs indices must be in [0, {E}), got {sel.tolist()}")
+        self.current_estimate[sel] = 0.0
+
+    def _estimate_rows(self, E: int, K: int, who: np.ndarray) -> np.ndarray:
+        """The stored estimates as FleetInputs rows ``(E*K, V, 2)`` (row b: agent ``who[b]``)."""
+        V = self.n_vehicles
+        if self.current_estimate is None:
+            self.current_estimate = np.zeros((E, V, 2))
+        elif self.current_estimate.shape[0] != E:
+            raise ValueError(
+                f"the current_aware policy holds estimates for {self.current_estimate.shape[0]} "
+                f"env(s) but got observations of {E}; call reset() before changing the batch"
+            )
+        own = self.current_estimate[np.repeat(np.arange(E), K), who]  # (E*K, 2)
+        return np.repeat(own[:, None, :], V, axis=1)
+
+    def own_sigma(self, s: np.ndarray, who: np.ndarray) -> np.ndarray:
+        """Pipeline arc length (m) of vehicles ``who`` whose virtual targets are at lane arc
+        lengths ``s`` (m): ``sigma_n = s + d_n (psi_Fn(s) - psi_F1(0))``, the inverse of the
+        along-path map ``g_n`` (as ``Simulator.sigma_of``)."""
+        psi = self._lanes.lookup(who, s).psi
+        return s + self.d[who] * (psi - self._psi0)
+
+    def _inputs(self, obs: np.ndarray, agents: np.ndarray | None):
+        """``(FleetInputs with E*K batch rows, who (E*K,), fallback rows (E*K,) bool)``."""
+        obs = np.asarray(obs, dtype=np.float64)
+        E, K, D = obs.shape
+        V = self.n_vehicles
+        agents = np.arange(K) if agents is None else np.asarray(agents, dtype=np.intp)
+        if agents.shape != (K,) or D != self.layout.dim:
+            raise ValueError(
+                f"obs must be (num_envs, {agents.shape[0]}, {self.layout.dim}), got {obs.shape}"
+            )
+        x = obs.reshape(E * K, D)
+        phys = x[:, self._cols] * self._scales
+        s_e, y_e, psi_e, u, v, r, curv, s = phys.T
+        v_t, beta = speed_and_sideslip(u, v)
+        who = np.tile(agents, E)
+        fallback = np.zeros(E * K, dtype=bool)
+        leading = who == 0
+        if self._msg is not None:
+            lead, value, age, heard_nothing = self._leading_vehicle(x, who)
+            leading = lead == who
+            stale = age >= AGE_BOUND * AGE_SCALE  # age clipped: unknown beyond 64 s
+            fallback = (heard_nothing | stale | leading) & (who != 0)
+            slot = self.own_sigma(s, who) + self.l0[who]  # Delta s = 0 by construction
+            # s_1 the controller expects: the leading vehicle's generalised along-path length
+            # predicted to now, shifted by its own l0 so that g_n(s_1 - l0_n) is n's slot
+            heard = value + self.leader_speed * age + self.l0[lead]
+            leader_s = np.where(fallback, slot, heard)
+            leader_s = np.where(who == 0, s, leader_s)  # the leader's row ignores it
+        else:
+            leader_s = s
+
+        def rows(a: np.ndarray) -> np.ndarray:  # every vehicle row of batch entry b = agent b
+            return np.repeat(a[:, None], V, axis=1)
+
+        inp = FleetInputs(
+            rows(s_e),
+            rows(y_e),
+            rows(psi_e),
+            rows(v_t),
+            rows(curv),
+            rows(s),
+            leader_s,
+            np.repeat(np.stack([u, v, r], -1)[:, None, :], V, axis=1),
+        )
+        if self.leader_speed_source is not None:
+            inp.leader_speed_now = np.repeat(np.asarray(self.leader_speed_source(), float), K)
+        if self.current_gains is not None:
+            # psi_F = psi_W - psi_e = psi_B + beta - psi_e (from the observation, any pipeline)
+            psi_b = np.arctan2(x[:, self._heading_cols[0]], x[:, self._heading_cols[1]])
+            inp.path_angle = rows(psi_b + beta - psi_e)
+            inp.current_estimate = self._estimate_rows(E, K, who)
+        return inp, who, fallback, leading
+
+    def _leading_vehicle(self, x: np.ndarray, who: np.ndarray):
+        """The vehicle each observer coordinates with, by the takeover rule (module docstring):
+        ``(lead, value (m), age (s), heard_nothing)`` per row. The lowest-numbered vehicle whose
+        messages have not been missing for ``leader_timeout_s`` leads (the leader's age counts
+        from the episode's start until it is first heard); a follower never heard from counts
+        as alive."""
+        n = x.shape[0]
+        lead = who.copy()
+        value, age = np.zeros(n), np.zeros(n)
+        never = np.zeros(n, dtype=bool)
+        found = np.zeros(n, dtype=bool)
+        for k in range(self.n_vehicles - 1):  # lower-numbered vehicle k sits in message slot k
+            col = self._msg + 3 * k
+            v_k = x[:, col] * self._msg_scale
+            a_k = x[:, col + 1] * AGE_SCALE
+            n_k = x[:, col + 2] > 0.5
+            # the leader must be heard within the timeout (never heard: the age is the time
+            # since the start); a follower never heard is presumed alive (it only transmits
+            # once it leads), one heard and then silent for the timeout is not
+            alive = (a_k < self.leader_timeout_s) | (n_k & (k > 0))
+            take = ~found & (k < who) & alive
+            lead[take], value[take], age[take], never[take] = k, v_k[take], a_k[take], n_k[take]
+            found |= take
+        return lead, value, age, never
+
+    def delta_s(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
+        """The coordination error Delta s (m) each vehicle's controller works with, ``(E, K)``,
+        reconstructed from ``obs (E, K, obs_dim)`` as in :meth:`act` (0 for the leader)."""
+        inp, who, fallback, _ = self._inputs(obs, agents)
+        ctl = self.controller
+        s_dot = ctl.path_gains.k1 * inp.s_e + inp.v_t * np.cos(inp.psi_e)
+        ds = ctl.desired_speeds(inp, s_dot)[2][np.arange(who.shape[0]), who]
+        return ds.reshape(np.shape(obs)[:2])
+
+    def act(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
+        """``obs (E, K, obs_dim)`` of the vehicles ``agents`` (K indices; all when None) ->
+        normalised actions ``(E, K, act_dim)`` (float64)."""
+        E, K = np.shape(obs)[:2]
+        inp, who, fallback, leading = self._inputs(obs, agents)
+        x = np.asarray(obs, dtype=np.float64).reshape(E * K, -1)
+        cmd, _, rate = self.controller.commands_and_estimate_rate(inp)  # (E*K, V, C)
+        if self.fallback is not self.controller and fallback.any():
+            sub = FleetInputs(*(getattr(inp, f)[fallback] for f in _INPUT_FIELDS))
+            if rate is not None:
+                sub.path_angle = inp.path_angle[fallback]
+                sub.current_estimate = inp.current_estimate[fallback]
+            cmd[fallback], _, sub_rate = self.fallback.commands_and_estimate_rate(sub)
+            if rate is not None:
+                rate[fallback] = sub_rate
+        rows = np.arange(E * K)
+        cmd = cmd[rows, who]
+        if rate is not None:
+            own = self.current_estimate[np.repeat(np.arange(E), K), who]
+            own = integrate_current_estimate(own, rate[rows, who], self.dt_s, self.current_gains)
+            self.current_estimate[np.repeat(np.arange(E), K), who] = own
+        am = self.action_map
+        out = np.empty((E * K, am.dim))
+        out[:, : am.command_dim] = np.clip(am.to_normalised(cmd), -1.0, 1.0)
+        if am.gate_index is not None:  # the leading vehicle broadcasts, the others listen
+            out[:, am.gate_index] = np.where(leading, 1.0, -1.0)
+        if am.message_index is not None:  # learned mode: its generalised along-path length
+            sigma = self.own_sigma(x[:, self._s_col] * self._msg_scale, who) / self._msg_scale
+            out[:, am.message_index] = np.where(leading, sigma, 0.0)
+        return out.reshape(E, K, am.dim)
+
+
+_INPUT_FIELDS = ("s_e", "y_e", "psi_e", "v_t", "curvature", "s", "leader_s", "body_velocity")
+
+
+def mission_speed_source(task) -> Callable[[], np.ndarray] | None:
+    """``task.leader_speed_now`` when the task flies a mission speed profile (the formation's
+    ``inspection_stops`` / ``speed_schedule``), else None (the constant v_1^d)."""
+    if getattr(task, "mission", None) is None:
+        return None
+    return task.leader_speed_now
