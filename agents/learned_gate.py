@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 
 from agents.event_trigger import EventTriggerCore, EventTriggerPolicy
+from agents.learned_common import _task_of, obs_normalizer_for
 from auv_envs.core.validation import check_choice, check_range, coerce_fields
 
 __all__ = [
@@ -125,7 +126,6 @@ class GateSpec:
 def check_gate_env(env) -> None:
     """A learned gate flies a whole formation (it decides for whichever vehicle leads):
     ``ValueError`` for a single-AUV env or a one-learner ``FormationFollower`` env."""
-    from agents.trained import _task_of
     from auv_envs.tasks import FormationTask
 
     if not isinstance(_task_of(env), FormationTask):
@@ -214,8 +214,6 @@ class LearnedGatePolicy(EventTriggerPolicy):
     """
 
     def __init__(self, model, env, config: Mapping[str, Any], obs_normalizer: Any = None):
-        from agents.trained import obs_normalizer_for
-
         check_gate_env(env)
         env_cfg = config.get("env") or {}
         spec = GateSpec.from_mapping(env_cfg.get("gate"))

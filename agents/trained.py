@@ -55,6 +55,12 @@ from typing import Any
 
 import numpy as np
 
+from agents.learned_common import (
+    _task_of,
+    load_obs_normalizer,
+    obs_normalizer_for,
+    obs_stats_path,
+)
 from auv_envs.yaml_io import safe_load
 
 __all__ = [
@@ -132,25 +138,6 @@ def resolve_run_paths(path: str | Path) -> tuple[Path, Path]:
     return model, config
 
 
-def obs_stats_path(model_path: str | Path) -> Path:
-    """Where the observation statistics of a model are saved: ``vecnormalize.pkl`` beside
-    ``model.zip``, ``best_vecnormalize.pkl`` beside ``best_model.zip``."""
-    p = Path(model_path)
-    return p.with_name(p.stem.replace("model", "vecnormalize") + ".pkl")
-
-
-def load_obs_normalizer(model_path: str | Path) -> Any | None:
-    """SB3's ``VecNormalize`` statistics saved beside a model (its ``normalize_obs`` standardises
-    observations as in training); None when there are none."""
-    path = obs_stats_path(model_path)
-    if not path.is_file():
-        return None
-    import pickle
-
-    with path.open("rb") as f:
-        return pickle.load(f)
-
-
 def policy_of(model, env, config: dict[str, Any], obs_normalizer: Any = None):
     """The policy of a trained ``model`` of training ``config`` on ``env``: a
     :class:`TrainedPolicy`, or for a ``leader_gate`` model a
@@ -162,22 +149,6 @@ def policy_of(model, env, config: dict[str, Any], obs_normalizer: Any = None):
 
         return LearnedGatePolicy(model, env, config, obs_normalizer)
     return TrainedPolicy(model, env, config, obs_normalizer)
-
-
-def obs_normalizer_for(model, config: dict[str, Any], given: Any = None) -> Any | None:
-    """The observation normaliser a model of ``config`` acts with: ``given``, else the live
-    training env's (during training), else None; ``ValueError`` when the config trained on
-    normalised observations and there is none."""
-    if not config.get("normalize_observation", False):
-        return None
-    norm = given if given is not None else model.get_vec_normalize_env()
-    if norm is None or not getattr(norm, "norm_obs", False):
-        raise ValueError(
-            "the model was trained on normalised observations (normalize_observation: true) but "
-            "its statistics are missing: vecnormalize.pkl (best_vecnormalize.pkl for "
-            "best_model.zip) must lie beside the model file"
-        )
-    return norm
 
 
 def observation_options_of(config_or_run: dict[str, Any] | str | Path) -> dict[str, Any]:
@@ -192,16 +163,6 @@ def observation_options_of(config_or_run: dict[str, Any] | str | Path) -> dict[s
         config = safe_load(path.read_text()) or {}
     options = (config.get("env") or {}).get("options") or {}
     return {k: options[k] for k in OBSERVATION_OPTIONS if k in options}
-
-
-def _task_of(env) -> Any:
-    base = getattr(env, "unwrapped", env)
-    task = getattr(base, "task", None)
-    if task is None and hasattr(base, "vector_env"):  # FormationSB3VecEnv
-        task = base.vector_env.task
-    if task is None and hasattr(base, "venv"):  # an SB3 VecEnvWrapper
-        return _task_of(base.venv)
-    return task if task is not None else base
 
 
 def _is_pettingzoo(env) -> bool:

@@ -96,6 +96,7 @@ from baselines.config_files import (
     save_yaml,
     write_rows_csv,
 )
+from baselines.env_factory import make_task
 
 TOP_KEYS = {
     "episodes",
@@ -439,13 +440,6 @@ def _unique_name(base: str, used: set[str]) -> str:
         name, k = f"{base}_{k}", k + 1
     used.add(name)
     return name
-
-
-def make_task(env: str, num_envs: int, options: dict[str, Any]):
-    """The batched task of a scenario (``num_envs`` episodes at once)."""
-    from baselines.env_factory import make_eval_task
-
-    return make_eval_task("pipeline" if env == "pipeline" else "formation", num_envs, options)
 
 
 # ---------------------------------------------------------------------- running

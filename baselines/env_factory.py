@@ -29,7 +29,7 @@ from typing import Any
 
 from baselines.env_options import RESIDUAL_BASE, check_env_options, split_residual
 
-__all__ = ["EVAL_INFO", "make_eval_task", "make_train_env"]
+__all__ = ["EVAL_INFO", "make_eval_task", "make_task", "make_train_env"]
 
 _GYM_IDS = {
     "pipeline": "auv_envs/PipelineFollowing-v0",
@@ -125,3 +125,9 @@ def make_eval_task(kind: str, num_envs: int, options: Mapping[str, Any]):
     if kind in ("formation_shared", "formation", "leader_gate"):
         return FormationTask(check_env_options("formation_shared", options), num_envs)
     raise ValueError(f"unknown env kind {kind!r}")
+
+
+def make_task(env: str, num_envs: int, options: dict[str, Any]):
+    """The batched task of a benchmark or tuning scenario (``env``: ``"pipeline"`` or a
+    formation scenario; ``num_envs`` episodes at once)."""
+    return make_eval_task("pipeline" if env == "pipeline" else "formation", num_envs, options)

@@ -1,0 +1,64 @@
+"""What the learned policies share: the task under an env, and the observation statistics saved
+beside a model.
+
+:class:`agents.TrainedPolicy` (:mod:`agents.trained`) and
+:class:`agents.learned_gate.LearnedGatePolicy` both use these helpers; they live here so that
+neither of the two modules imports the other's internals. A model trained with
+``normalize_observation: true`` standardises its observations with SB3's ``VecNormalize``
+statistics saved beside it (``vecnormalize.pkl`` beside ``model.zip``, ``best_vecnormalize.pkl``
+beside ``best_model.zip``).
+
+Importing this module imports neither torch nor stable_baselines3.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+__all__ = ["load_obs_normalizer", "obs_normalizer_for", "obs_stats_path"]
+
+
+def _task_of(env) -> Any:
+    base = getattr(env, "unwrapped", env)
+    task = getattr(base, "task", None)
+    if task is None and hasattr(base, "vector_env"):  # FormationSB3VecEnv
+        task = base.vector_env.task
+    if task is None and hasattr(base, "venv"):  # an SB3 VecEnvWrapper
+        return _task_of(base.venv)
+    return task if task is not None else base
+
+
+def obs_stats_path(model_path: str | Path) -> Path:
+    """Where the observation statistics of a model are saved: ``vecnormalize.pkl`` beside
+    ``model.zip``, ``best_vecnormalize.pkl`` beside ``best_model.zip``."""
+    p = Path(model_path)
+    return p.with_name(p.stem.replace("model", "vecnormalize") + ".pkl")
+
+
+def load_obs_normalizer(model_path: str | Path) -> Any | None:
+    """SB3's ``VecNormalize`` statistics saved beside a model (its ``normalize_obs`` standardises
+    observations as in training); None when there are none."""
+    path = obs_stats_path(model_path)
+    if not path.is_file():
+        return None
+    import pickle
+
+    with path.open("rb") as f:
+        return pickle.load(f)
+
+
+def obs_normalizer_for(model, config: dict[str, Any], given: Any = None) -> Any | None:
+    """The observation normaliser a model of ``config`` acts with: ``given``, else the live
+    training env's (during training), else None; ``ValueError`` when the config trained on
+    normalised observations and there is none."""
+    if not config.get("normalize_observation", False):
+        return None
+    norm = given if given is not None else model.get_vec_normalize_env()
+    if norm is None or not getattr(norm, "norm_obs", False):
+        raise ValueError(
+            "the model was trained on normalised observations (normalize_observation: true) but "
+            "its statistics are missing: vecnormalize.pkl (best_vecnormalize.pkl for "
+            "best_model.zip) must lie beside the model file"
+        )
+    return norm
