@@ -62,10 +62,12 @@ nav:
       - Acoustic modems: acoustic_modem.md
       - Coverage: coverage.md
       - Design: design.md
+      - Layers: architecture.md
       - Baselines: baselines.md
       - Learned agents: learning.md
   - API:
       - Environments: api/envs.md
       - Simulator and config: api/core.md
+      - Control laws: api/control.md
       - Policies: api/agents.md
   - Changelog: changelog.md
