@@ -8,7 +8,7 @@
    the channel's ranges, and every vehicle's position and virtual-target arc length at the start
    of each substep in ``Simulator.track`` (for the swept safety checks of stage 7);
 2. the acoustic channel's step (token buckets, propagation delay, losses, delivery:
-   ``auv_envs.core.channel._channel_kernel_impl``);
+   ``auv_envs.core.channel_kernel._channel_kernel_impl``);
 3. the observables of the new state (Frenet errors, ``kernels.observe_serial``);
 4. the observations' own and shared parts (:mod:`auv_envs.tasks.kernels`);
 5. the formation errors about each env's leading vehicle;
