@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 
 from agents.event_trigger import EventTriggerCore, EventTriggerPolicy
+from agents.learned_common import _task_of, obs_normalizer_for
 from auv_envs.core.validation import check_choice, check_range, coerce_fields
 
 __all__ = [
@@ -125,7 +126,6 @@ class GateSpec:
 def check_gate_env(env) -> None:
     """A learned gate flies a whole formation (it decides for whichever vehicle leads):
     ``ValueError`` for a single-AUV env or a one-learner ``FormationFollower`` env."""
-    from agents.trained import _task_of
     from auv_envs.tasks import FormationTask
 
     if not isinstance(_task_of(env), FormationTask):
@@ -139,7 +139,7 @@ def check_gate_env(env) -> None:
 def gate_cost(config: Mapping[str, Any], metrics: Mapping[str, Any]) -> float:
     """The mean per-step cost of the gate's reward: ``formation_weight * mean |Delta s| +
     bits_weight * bits_per_s / bandwidth_bps`` (``bits_per_s`` per sender, see
-    :func:`train.evaluation.bits_per_second`), of evaluation ``metrics``."""
+    :func:`baselines.evaluation.bits_per_second`), of evaluation ``metrics``."""
     spec = GateSpec.from_mapping((config.get("env") or {}).get("gate"))
     bandwidth = _bandwidth_bps((config.get("env") or {}).get("options") or {})
     bits = float(metrics.get("bits_per_s", 0.0))
@@ -214,8 +214,6 @@ class LearnedGatePolicy(EventTriggerPolicy):
     """
 
     def __init__(self, model, env, config: Mapping[str, Any], obs_normalizer: Any = None):
-        from agents.trained import obs_normalizer_for
-
         check_gate_env(env)
         env_cfg = config.get("env") or {}
         spec = GateSpec.from_mapping(env_cfg.get("gate"))

@@ -12,7 +12,7 @@ import yaml
 pytest.importorskip("optuna")
 
 from agents import AnalyticPolicy, EventTriggerPolicy, ILOSGains, ILOSPolicy  # noqa: E402
-from agents.controllers import PathFollowingGains  # noqa: E402
+from auv_envs.control import PathFollowingGains  # noqa: E402
 from baselines import benchmark, tune  # noqa: E402
 from baselines.config_files import CONFIG_DIR, load_yaml  # noqa: E402
 
@@ -37,7 +37,7 @@ def test_same_seed_same_trials_other_seed_other_trials():
 
 
 def test_tuner_episodes_use_only_tuning_seeds(monkeypatch):
-    import train.evaluation as ev
+    import baselines.evaluation as ev
 
     seen: list[int] = []
     real = ev.run_episodes
