@@ -53,7 +53,7 @@ threads, the Numba ``prange`` kernels) are the ones a busy core slows down most.
 Columns: ``calls/s`` = ``step`` calls per second; ``env-steps/s`` = calls/s x N (scenarios);
 ``veh-steps/s`` = calls/s x vehicles (agents) in all.
 
-Then the target checks (the issue's): (a) ``parallel_env().step`` >= 6x MPE simple_spread (N=3,
+Then the target checks: (a) ``parallel_env().step`` >= 6x MPE simple_spread (N=3,
 continuous) steps/s; (b) the vector envs with ``--total-vehicles`` vehicles in all >= 3x VMAS
 simple_spread with as many agents (agent-steps/s), and within 1.5x of the fused reference; (c)
 memory < 1 GiB; (d) the cost per agent-step of FormationVectorEnv at 33 AUVs per formation

@@ -9,7 +9,7 @@ from baselines.throughput_cases import PER_AGENT_FLEETS
 from baselines.throughput_measure import Row
 
 MEMORY_TARGET_MIB = 1024.0
-#: the issue's targets: (a) parallel_env / MPE, (b) vector env / VMAS, fused / vector env,
+#: the throughput targets: (a) parallel_env / MPE, (b) vector env / VMAS, fused / vector env,
 #: (d) per-agent cost at the largest / the smallest fleet
 TARGET_MPE, TARGET_VMAS, TARGET_FUSED, TARGET_PER_AGENT = 6.0, 3.0, 1.5, 1.5
 #: rows timed while other processes kept more cores busy than this are marked in the table
