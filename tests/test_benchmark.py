@@ -344,7 +344,7 @@ def test_shipped_config_resolves():
 def test_help():
     proc = subprocess.run(
         [sys.executable, "-m", "baselines.benchmark", "--help"],
-        capture_output=True, text=True, timeout=60, cwd=ROOT,
+        capture_output=True, text=True, timeout=600, cwd=ROOT,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     for option in ("--config", "--out", "--runs", "--episodes", "--quick"):

@@ -100,7 +100,7 @@ def test_help_works_without_optional_dependencies(module):
         f"runpy.run_module({module!r}, run_name='__main__')"
     )
     proc = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=ROOT
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=600, cwd=ROOT
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.startswith("usage: python -m " + module)

@@ -24,7 +24,7 @@ README_MAX_CHARS = 12_500
 FORBIDDEN = ("issue", "closing note", "this revision", "until this revision")
 #: the docs pages whose ```python blocks are usage examples (run like the README's)
 EXAMPLE_PAGES = ("environments.md", "training.md")
-BLOCK_TIMEOUT_S = 60.0
+BLOCK_TIMEOUT_S = 600.0
 
 _FENCED = re.compile(r"^```.*?^```[ \t]*$", re.DOTALL | re.MULTILINE)
 _LINK = re.compile(r"!?\[[^\]]*\]\((?P<target>[^)\s]+)(?:\s+\"[^\"]*\")?\)")

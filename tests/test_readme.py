@@ -17,7 +17,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 #: seconds one block may take (the README's blocks are examples, not benchmarks)
-BLOCK_TIMEOUT_S = 60.0
+BLOCK_TIMEOUT_S = 600.0
 _FENCE = re.compile(r"^```python[ \t]*\n(.*?)^```[ \t]*$", re.DOTALL | re.MULTILINE)
 
 

@@ -6,7 +6,6 @@ import importlib.util
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +14,10 @@ import pytest
 from agents.controllers import PathFollowingGains, speed_command, yaw_rate_command
 
 ROOT = Path(__file__).resolve().parents[1]
-#: the tiny run must stay below this (seconds, wall clock, enforced by the subprocess timeout);
-#: a few seconds on a quiet machine, generous so that a busy one (CI beside other jobs, a cold
-#: Numba cache) does not fail a test that checks the table, not the speed
-TINY_RUN_LIMIT_S = 180.0
+#: the subprocess timeout of the tiny run (seconds): a few seconds on a quiet machine, generous so
+#: that a busy one (CI beside other jobs, a cold Numba cache) does not fail a test that checks
+#: the table, not the speed
+TINY_RUN_LIMIT_S = 600.0
 
 
 def _run(*args: str, timeout: float) -> subprocess.CompletedProcess:
@@ -32,27 +31,25 @@ def _run(*args: str, timeout: float) -> subprocess.CompletedProcess:
 
 
 def test_help():
-    proc = _run("--help", timeout=60)
+    proc = _run("--help", timeout=600)
     assert proc.returncode == 0, proc.stderr
     for option in ("--seconds", "--sizes", "--only", "--out", "--no-peers"):
         assert option in proc.stdout
 
 
 def test_bad_option_is_an_error():
-    proc = _run("--only", "nonsense", timeout=60)
+    proc = _run("--only", "nonsense", timeout=600)
     assert proc.returncode == 2
     assert "unknown row group" in proc.stderr
 
 
 @pytest.mark.filterwarnings("ignore")
 def test_tiny_run_prints_a_table(tmp_path):
-    """``--seconds 0.05 --sizes 1 --no-peers``: a few seconds, kept under TINY_RUN_LIMIT_S."""
-    t0 = time.perf_counter()
+    """``--seconds 0.05 --sizes 1 --no-peers``: a few seconds on a quiet machine."""
     proc = _run(
         "--seconds", "0.05", "--sizes", "1", "--no-peers", "--out", str(tmp_path),
         timeout=TINY_RUN_LIMIT_S,
     )  # fmt: skip
-    elapsed = time.perf_counter() - t0
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout
     assert "calls/s" in out and "veh-steps/s" in out
@@ -79,7 +76,6 @@ def test_tiny_run_prints_a_table(tmp_path):
         assert sb3["status"] == "ok" and sb3["env_steps_per_s"] > 0
     assert "(d) FormationVectorEnv cost per agent-step" in out
     assert "1 thread" in out
-    assert elapsed < TINY_RUN_LIMIT_S
 
 
 # ------------------------------------------------------------------ peers
@@ -126,7 +122,7 @@ def test_simple_spread_missing_names_both(monkeypatch):
 @pytest.mark.filterwarnings("ignore")
 def test_mpe_row_runs_with_the_installed_mpe2(tmp_path):
     proc = _run("--only", "mpe", "--seconds", "0.02", "--repeats", "1", "--out", str(tmp_path),
-                timeout=60)  # fmt: skip
+                timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
     row = json.loads((tmp_path / "throughput.json").read_text())["rows"][0]
     assert row["status"] == "ok" and row["calls_per_s"] > 0

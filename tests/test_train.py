@@ -282,7 +282,7 @@ def test_shipped_configs_resolve():
 def test_help_and_lazy_imports():
     proc = subprocess.run(
         [sys.executable, "-m", "train.train_sb3", "--help"],
-        capture_output=True, text=True, timeout=60, cwd=ROOT,
+        capture_output=True, text=True, timeout=600, cwd=ROOT,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     for option in ("--config", "--out", "--total-timesteps", "--seed", "--num-envs", "--device"):

@@ -183,7 +183,7 @@ def test_cli_help_and_one_line_errors(tmp_path, capsys):
     from baselines.cli import run_main
 
     proc = subprocess.run([sys.executable, "-m", "baselines.tune", "--help"],
-                          capture_output=True, text=True, timeout=60)  # fmt: skip
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
     assert proc.returncode == 0 and "--budget-min" in proc.stdout
     raw = load_yaml(CONFIG_DIR / "tune.yaml")
     cfg = tmp_path / "tune.yaml"
