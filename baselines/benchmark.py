@@ -834,8 +834,8 @@ def main(argv: list[str] | None = None) -> int:
     checked (config, scenarios, run folders, torch for trained runs, the output folder) before
     anything runs, and files are written only once the benchmark has run."""
     args = parse_args(argv)
-    cfg = resolve_config(load_yaml(args.config), args)
     out = check_out_dir(args.out)
+    cfg = resolve_config(load_yaml(args.config), args)
     check_scenarios(cfg)
     specs = policy_specs(cfg)
     t0 = time.perf_counter()

@@ -5,16 +5,17 @@ Mistakes are what validation raises (``ValueError`` and its subclasses, the opti
 (with the command that installs it), and what the argument parser rejects (:class:`ArgumentParser`
 prints those as one line too). Anything else is a bug and keeps its traceback.
 
-Every script: ``p = ArgumentParser(...)`` for its options, all checks (including
-:func:`check_out_dir`) before the first file is written, and
+Every script: ``p = ArgumentParser(...)`` for its options, :func:`check_out_dir` (or
+:func:`check_out_file`) on its ``--out`` first, then all other checks before the first file is
+written, and
 ``if __name__ == "__main__": sys.exit(run_main(main))``.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -67,15 +68,37 @@ def run_main(main: Callable[[list[str] | None], int], argv: list[str] | None = N
     return 2
 
 
-def check_out_dir(path: str | Path) -> Path:
-    """``path`` as an output folder that can be created (nothing is created here): raises
-    ``ValueError`` when it or its nearest existing parent is not a writable folder."""
+def check_out_dir(path: str | Path, option: str = "--out") -> Path:
+    """``path`` as an output folder this process can write into, checked by trying: a temporary
+    folder is made and removed in ``path`` (when it exists) or in its nearest existing parent, so
+    a read-only file system, ``/proc`` or a folder of another user is found before any work, not
+    after it (nothing is left behind). Raises ``ValueError``
+    ``"{option} PATH is not writable: REASON"``."""
     p = Path(path)
     parent = p
-    while not parent.exists():
+    while not parent.exists() and parent != parent.parent:
         parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK):
+    if not parent.is_dir():
+        where = "it" if parent == p else repr(str(parent))
+        raise ValueError(f"{option} {p} is not writable: {where} is a file, not a folder")
+    try:
+        tempfile.TemporaryDirectory(dir=parent, prefix=".write-check-").cleanup()
+    except OSError as e:
+        reason = e.strerror or type(e).__name__
         raise ValueError(
-            f"output folder {str(p)!r} cannot be created: {str(parent)!r} is not a writable folder"
-        )
+            f"{option} {p} is not writable: cannot create a folder in {parent}: {reason}"
+        ) from None
+    return p
+
+
+def check_out_file(path: str | Path, option: str = "--out") -> Path:
+    """``path`` as an output file: not a folder, and its folder writable (:func:`check_out_dir`);
+    raises ``ValueError`` ``"{option} PATH is not writable: REASON"``."""
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{option} {p} is not writable: it is a folder; name a file")
+    try:
+        check_out_dir(p.parent, option)
+    except ValueError as e:
+        raise ValueError(str(e).replace(f"{option} {p.parent} ", f"{option} {p} ", 1)) from None
     return p

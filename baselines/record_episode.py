@@ -16,7 +16,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
-from baselines.cli import ArgumentParser, check_out_dir, run_main
+from baselines.cli import ArgumentParser, check_out_file, run_main
 
 #: animation formats and the modules (and install command) each needs
 FORMATS = {
@@ -48,6 +48,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def check_args(args: argparse.Namespace) -> None:
     """Every argument and the writer's dependencies; ``ValueError`` naming the mistake."""
+    check_out_file(args.out)
     if not args.seconds > 0 or args.seconds == float("inf"):
         raise ValueError(f"--seconds must be a finite number > 0, got {args.seconds!r}")
     if args.every < 1:
@@ -59,9 +60,6 @@ def check_args(args: argparse.Namespace) -> None:
     suffix = args.out.suffix.lower()
     if suffix not in FORMATS:
         raise ValueError(f"--out must end in one of {list(FORMATS)}, got {str(args.out)!r}")
-    if args.out.is_dir():
-        raise ValueError(f"--out {str(args.out)!r} is a folder; name a {suffix or '.gif'} file")
-    check_out_dir(args.out.parent)
     modules, install = FORMATS[suffix]
     missing = [m for m in modules if importlib.util.find_spec(m) is None]
     if missing:

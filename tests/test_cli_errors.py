@@ -42,7 +42,7 @@ def test_unwritable_output_folder(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     rc = run_main(reproduce_paper.main, ["--out", str(blocker / "sub"), "--duration", "60"])
-    assert rc == 2 and "cannot be created" in capsys.readouterr().err
+    assert rc == 2 and "is not writable" in capsys.readouterr().err
 
 
 def test_bad_yaml(tmp_path, capsys):
@@ -247,7 +247,7 @@ def test_benchmark_unwritable_out_is_checked_first(tmp_path, capsys):
     blocker.write_text("x")
     argv = ["--config", str(write_yaml(tmp_path, TINY_BENCH)), "--out", str(blocker / "o")]
     assert run_main(benchmark.main, argv) == 2
-    one_error_line(capsys, "cannot be created")
+    one_error_line(capsys, "is not writable")
 
 
 def test_benchmark_no_plots_says_so(tmp_path, capsys):
@@ -270,7 +270,7 @@ def test_benchmark_no_plots_says_so(tmp_path, capsys):
         (["--fps", "0"], ["--fps", ">= 1"]),
         (["--seed", "-1"], ["--seed", ">= 0"]),
         (["--variant", "fast"], ["--variant", "paper", "feedforward"]),
-        (["--out", "{tmp}/blocker/a.gif"], ["cannot be created"]),
+        (["--out", "{tmp}/blocker/a.gif"], ["is not writable"]),
     ],
 )
 def test_record_episode_user_errors(tmp_path, capsys, extra, words):
@@ -303,7 +303,7 @@ def test_record_episode_missing_writer_names_the_install(tmp_path, capsys, monke
         (["--sizes", "1,x"], ["--sizes", "integers"]),
         (["--sizes", "0"], ["--sizes", "positive"]),
         (["--only", "nonsense"], ["unknown row group", "single"]),
-        (["--out", "{tmp}/blocker/o"], ["cannot be created"]),
+        (["--out", "{tmp}/blocker/o"], ["is not writable"]),
     ],
 )
 def test_throughput_user_errors(tmp_path, capsys, extra, words):

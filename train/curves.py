@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.cli import ArgumentParser, run_main
+from baselines.cli import ArgumentParser, check_out_file, run_main
 from baselines.config_files import load_yaml
 from train.plots import read_csv
 
@@ -159,6 +159,7 @@ def plot(curves: dict[str, Any], path: Path, title: str = "") -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    check_out_file(args.out)
     for r in args.runs:
         if not (Path(r) / "config.yaml").is_file():
             raise FileNotFoundError(f"{r} is not a train_sb3 run folder (no config.yaml)")

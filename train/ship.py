@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.cli import ArgumentParser, run_main
+from baselines.cli import ArgumentParser, check_out_dir, run_main
 from baselines.config_files import load_yaml, save_yaml
 from train.config import json_safe, package_versions
 
@@ -208,6 +208,8 @@ def reevaluate(name: str, dest: Path | None = None) -> dict[str, tuple[Any, Any]
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.dest is not None:
+        check_out_dir(args.dest, "--dest")
     folder = ship(args.run, args.name, args.which, args.description, args.episodes,
                   args.overwrite, args.dest)  # fmt: skip
     how = args.name if args.dest is None else str(folder)

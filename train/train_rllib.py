@@ -672,9 +672,9 @@ def check_fresh_run(out: Path, overwrite: bool) -> None:
 
 def _main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    out = check_out_dir(args.out)
     cfg = load_config(args.config, args)
     check_env_builds(cfg)
-    out = check_out_dir(args.out)
     check_fresh_run(out, args.overwrite)
     require_ray()
     check_with_ray(cfg)
