@@ -23,6 +23,9 @@ from agents.event_trigger import EventTriggerPolicy
 from agents.ilos import ILOSGains, ILOSPolicy
 from agents.lapierre import LapierreGains, LapierrePolicy
 
+#: marks the package as the project's own (auv_envs.package_check)
+__project__ = "auv_envs"
+
 __all__ = [
     "AnalyticCore",
     "AnalyticPolicy",

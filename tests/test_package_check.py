@@ -1,0 +1,63 @@
+"""An installed package named like one of the project's (OpenAI's ``baselines``) is an
+``ImportError`` that names it and the fix, not ``No module named 'baselines.cli'``."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from auv_envs.package_check import MARKER, OWN_PACKAGES, require_own_packages
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_project_packages_carry_the_marker():
+    for name in OWN_PACKAGES:
+        assert MARKER in (ROOT / name / "__init__.py").read_text(), name
+    require_own_packages(*OWN_PACKAGES)  # they are found as the project's own here
+    require_own_packages("not_installed_anywhere_xyz")  # not installed: left to the import
+
+
+def _run_with_impostor(tmp_path: Path, name: str, code: str) -> subprocess.CompletedProcess:
+    """``python -c code`` with a package ``name`` (OpenAI-baselines-like: a ``logger`` module)
+    found before the project's."""
+    (tmp_path / name).mkdir()
+    (tmp_path / name / "__init__.py").write_text("")
+    (tmp_path / name / "logger.py").write_text("")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=600, cwd=tmp_path,
+        env=env,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "name, code",
+    [
+        ("baselines", "import train.train_sb3"),
+        ("baselines", "import train"),
+        ("agents", "import baselines.benchmark"),
+        ("agents", "import train.train_rllib"),
+    ],
+)
+def test_a_shadowing_package_is_a_clear_import_error(tmp_path, name, code):
+    proc = _run_with_impostor(tmp_path, name, code)
+    assert proc.returncode != 0
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("ImportError: the package"), proc.stderr[-2000:]
+    assert f"{name!r} found at {tmp_path / name}" in last
+    assert f"pip uninstall {name}" in last and "virtual environment" in last
+
+
+def test_the_error_as_a_function(tmp_path, monkeypatch):
+    (tmp_path / "train").mkdir()
+    (tmp_path / "train" / "__init__.py").write_text("")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "train", raising=False)
+    with pytest.raises(ImportError, match=r"'train' found at .* \(pip uninstall train") as e:
+        require_own_packages("agents", "train")
+    assert e.value.name == "train" and e.value.path == str(tmp_path / "train")
