@@ -13,7 +13,10 @@
   followers' prediction of ``s_1`` is off by more than a threshold (:mod:`agents.event_trigger`);
 * :class:`TrainedPolicy`: a policy trained by ``train.train_sb3``, same interface
   (``TrainedPolicy.load(run_dir, env)``); imported lazily, so ``import agents`` does not import
-  torch or stable_baselines3.
+  torch or stable_baselines3;
+* :class:`RLlibPolicy`: the policies of a ``train.train_rllib`` run or checkpoint
+  (``RLlibPolicy.load(path, env)``, :mod:`agents.rllib_policy`); imported lazily too, and its
+  import needs no Ray (:meth:`RLlibPolicy.load` does).
 """
 
 from typing import Any
@@ -34,6 +37,7 @@ __all__ = [
     "ILOSPolicy",
     "LapierreGains",
     "LapierrePolicy",
+    "RLlibPolicy",
     "TrainedPolicy",
 ]
 
@@ -43,4 +47,8 @@ def __getattr__(name: str) -> Any:
         from agents.trained import TrainedPolicy
 
         return TrainedPolicy
+    if name == "RLlibPolicy":
+        from agents.rllib_policy import RLlibPolicy
+
+        return RLlibPolicy
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -3,6 +3,7 @@ tables (CSV) with results."""
 
 from __future__ import annotations
 
+import copy
 import csv
 from collections.abc import Mapping
 from pathlib import Path
@@ -57,6 +58,81 @@ def check_scenario_entry(
         raise ValueError(f"{where}: duplicate scenario name {name!r}")
     names.add(name)
     return dict(entry), name
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """``"a.b.c=VALUE"`` -> ``(["a", "b", "c"], VALUE)``, VALUE read as YAML (``512``, ``3e-4``,
+    ``true``, ``null``, ``[64, 64]``, ``{pi: [8]}``; anything else stays a string)."""
+    key, sep, value = str(text).partition("=")
+    parts = key.strip().split(".")
+    if not sep or not all(p.strip() for p in parts):
+        raise ValueError(
+            f"--set expects KEY=VALUE with a dotted KEY (e.g. algo.hyperparameters.lr=3e-4), "
+            f"got {text!r}"
+        )
+    try:
+        parsed = safe_load(value) if value.strip() else ""
+    except yaml.YAMLError as e:
+        raise ValueError(f"--set {text}: unreadable value: {' '.join(str(e).split())}") from None
+    return [p.strip() for p in parts], parsed
+
+
+def check_override_path(
+    text: str,
+    parts: list[str],
+    top_keys: set[str],
+    section_keys: Mapping[str, set[str]],
+    open_sections: set[str],
+) -> None:
+    """The fixed levels of the dotted key ``parts`` of ``--set text`` exist: the top level is one
+    of ``top_keys``, a section's key one of ``section_keys[section]``, and only the
+    ``open_sections`` (``"section.key"``) go deeper. ``ValueError`` names the accepted keys."""
+    top = parts[0]
+    if top not in top_keys:
+        raise ValueError(f"--set {text}: unknown key {top!r}; accepted: {sorted(top_keys)}")
+    if len(parts) == 1:
+        return
+    if top not in section_keys:
+        raise ValueError(f"--set {text}: {top!r} is a value, not a section")
+    sub = parts[1]
+    if sub not in section_keys[top]:
+        accepted = sorted(section_keys[top])
+        raise ValueError(f"--set {text}: unknown key {sub!r} in {top!r}; accepted: {accepted}")
+    if len(parts) > 2 and f"{top}.{sub}" not in open_sections:
+        raise ValueError(f"--set {text}: '{top}.{sub}' is a value, not a section")
+
+
+def apply_overrides(
+    raw: Mapping[str, Any],
+    overrides: list[str],
+    top_keys: set[str],
+    section_keys: Mapping[str, set[str]],
+    open_sections: set[str],
+) -> dict[str, Any]:
+    """A copy of the raw config ``raw`` with every ``"dotted.key=VALUE"`` of ``overrides``
+    (``--set``, repeatable) set in order, intermediate sections created as needed. The fixed
+    levels are checked here (:func:`check_override_path`); deeper keys are left to the program's
+    config validation, whose errors name the section, the unknown key and the accepted ones."""
+    cfg = copy.deepcopy(dict(raw))
+    for text in overrides:
+        parts, value = parse_override(text)
+        check_override_path(text, parts, top_keys, section_keys, open_sections)
+        node = cfg
+        for k, part in enumerate(parts[:-1]):
+            child = node.get(part)
+            if child is None:
+                child = node[part] = {}
+            elif not isinstance(child, Mapping):
+                where = ".".join(parts[: k + 1])
+                raise ValueError(
+                    f"--set {text}: {where!r} holds {child!r}, not a mapping; set it whole "
+                    f"(e.g. --set {where}={{key: value}})"
+                )
+            else:
+                child = node[part] = dict(child)
+            node = child
+        node[parts[-1]] = value
+    return cfg
 
 
 def gains_from_dict(data: Mapping[str, Any] | None) -> tuple[PathFollowingGains, CoordinationGains]:

@@ -75,6 +75,9 @@ def test_shipped_config_resolves():
         ({"ray": {"adress": "auto"}}, ["adress", "address"]),
         ({"trainer": "sb3"}, ["trainer", "rllib"]),
         ({"eval": {"episodes": -1}}, ["eval.episodes", ">= 0"]),
+        ({"ray": {"sample_timeout_s": 0}}, ["ray.sample_timeout_s", "> 0"]),
+        ({"ray": {"sample_timeout_s": "long"}}, ["ray.sample_timeout_s", "> 0"]),
+        ({"ray": {"sample_timeout_s": float("inf")}}, ["ray.sample_timeout_s", "finite"]),
     ],
 )
 def test_bad_config_names_the_key(change, words):
@@ -133,6 +136,106 @@ def test_command_line_overrides():
     cfg = tr.load_config(tr.CONFIG_DIR / "rllib_formation.yaml", args)
     assert cfg["ray"]["address"] == "auto" and cfg["ray"]["num_env_runners"] == 4
     assert cfg["iterations"] == 7 and cfg["seed"] == 3
+
+
+def test_set_overrides_like_train_sb3():
+    args = tr.parse_args(["--out", "x", "--set", "ray.sample_timeout_s=300",
+                          "--set", "algo.hyperparameters.lr=1e-4", "--set", "iterations=9",
+                          "--set", "env.options.pipeline=s_curve", "--set", "algo.model={}",
+                          "--iterations", "7"])  # fmt: skip
+    cfg = tr.load_config(tr.CONFIG_DIR / "rllib_formation.yaml", args)
+    assert cfg["ray"]["sample_timeout_s"] == 300.0
+    assert cfg["algo"]["hyperparameters"]["lr"] == pytest.approx(1e-4)
+    assert cfg["env"]["options"]["pipeline"] == "s_curve"
+    assert cfg["algo"]["model"] == {}
+    assert cfg["iterations"] == 7  # the dedicated flag is applied after --set
+    assert tr.resolve_config(tiny_config())["ray"]["sample_timeout_s"] == 60.0  # RLlib's
+
+
+@pytest.mark.parametrize(
+    ("override", "words"),
+    [
+        ("iterationz=3", ["unknown key 'iterationz'", "iterations"]),
+        ("ray.timeout=3", ["unknown key 'timeout' in 'ray'", "sample_timeout_s"]),
+        ("ray.sample_timeout_s=0", ["ray.sample_timeout_s", "> 0"]),
+        ("seed.x=1", ["'seed' is a value"]),
+        ("ray.num_cpus.x=1", ["'ray.num_cpus' is a value"]),
+        ("algo.hyperparameters.lrr=1", ["lrr", "accepted"]),
+        ("nokey", ["KEY=VALUE"]),
+    ],
+)
+def test_bad_set_is_one_error_line(tmp_path, capsys, override, words):
+    out = tmp_path / "run"
+    assert tr.main(["--out", str(out), "--set", override]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: "), err
+    for w in words:
+        assert w in err[0], (w, err[0])
+    assert not out.exists()
+
+
+def test_an_iteration_without_samples_is_an_error():
+    cfg = tr.resolve_config(tiny_config(ray={"sample_timeout_s": 30.0}))
+    assert tr.check_sampled({"iteration": 1, "env_steps": 200.0}, None, cfg) == 200.0
+    assert tr.check_sampled({"iteration": 2, "env_steps": 400.0}, 200.0, cfg) == 400.0
+    for row, before in [({"iteration": 1, "env_steps": None}, None),
+                        ({"iteration": 1, "env_steps": 0.0}, None),
+                        ({"iteration": 3, "env_steps": 400.0}, 400.0)]:  # fmt: skip
+        with pytest.raises(tr.NoSamplesError) as e:
+            tr.check_sampled(row, before, cfg)
+        text = str(e.value)
+        assert f"iteration {row['iteration']} sampled no env steps" in text
+        assert "ray.sample_timeout_s (30 s)" in text and "--set ray.sample_timeout_s=" in text
+    assert issubclass(tr.NoSamplesError, ValueError)  # one error line through run_main
+
+
+def test_training_stops_before_the_checkpoint_when_nothing_is_sampled(tmp_path, monkeypatch):
+    """The training loop with a stand-in for Ray and RLlib whose iterations sample nothing (as
+    RLlib's after its sample timeout): NoSamplesError, no checkpoint, no eval.json."""
+    import types
+
+    saved, stopped = [], []
+
+    class Algo:
+        def train(self):
+            return {"env_runners": {"num_env_steps_sampled_lifetime": 0}}
+
+        def save_to_path(self, path):
+            saved.append(path)
+
+        def stop(self):
+            stopped.append(True)
+
+    fake_ray = types.ModuleType("ray")
+    fake_ray.is_initialized = lambda: True
+    fake_ray.shutdown = lambda: None
+    registry = types.ModuleType("ray.tune.registry")
+    registry.register_env = lambda name, creator: None
+    monkeypatch.setitem(sys.modules, "ray", fake_ray)
+    monkeypatch.setitem(sys.modules, "ray.tune", types.ModuleType("ray.tune"))
+    monkeypatch.setitem(sys.modules, "ray.tune.registry", registry)
+    monkeypatch.setattr(
+        tr, "build_algo_config", lambda cfg: types.SimpleNamespace(build_algo=lambda: Algo())
+    )
+    cfg = tr.resolve_config(tiny_config(iterations=3, checkpoint_every=1))
+    with pytest.raises(tr.NoSamplesError, match="iteration 1 sampled no env steps"):
+        tr.train(cfg, tmp_path / "run", log=lambda s: None)
+    assert saved == [] and stopped == [True]
+    assert not (tmp_path / "run" / "eval.json").exists()
+    assert not (tmp_path / "run" / "checkpoint").exists()
+
+
+def test_agents_exports_rllib_policy_lazily():
+    import subprocess
+
+    code = (
+        "import sys, agents, agents.rllib_policy as m; "
+        "assert agents.RLlibPolicy is m.RLlibPolicy and 'RLlibPolicy' in agents.__all__; "
+        "assert 'ray' not in sys.modules and 'torch' not in sys.modules, 'imported eagerly'"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
 
 
 def test_analytic_leader_adapter_exposes_followers_with_scaled_rewards():

@@ -72,7 +72,8 @@ from typing import Any
 
 import numpy as np
 
-from baselines.config_files import check_keys, check_min_int, load_yaml, safe_load
+from baselines import config_files
+from baselines.config_files import check_keys, check_min_int, load_yaml, parse_override  # noqa: F401 (re-exported)
 
 __all__ = [
     "RESIDUAL_BASE",
@@ -419,67 +420,13 @@ _OPEN_SECTIONS = {
 }
 
 
-def parse_override(text: str) -> tuple[list[str], Any]:
-    """``"a.b.c=VALUE"`` -> ``(["a", "b", "c"], VALUE)``, VALUE read as YAML (``512``, ``3e-4``,
-    ``true``, ``null``, ``[64, 64]``, ``{pi: [8]}``; anything else stays a string)."""
-    import yaml
-
-    key, sep, value = str(text).partition("=")
-    parts = key.strip().split(".")
-    if not sep or not all(p.strip() for p in parts):
-        raise ValueError(
-            f"--set expects KEY=VALUE with a dotted KEY (e.g. algo.hyperparameters.n_steps=512), "
-            f"got {text!r}"
-        )
-    try:
-        parsed = safe_load(value) if value.strip() else ""
-    except yaml.YAMLError as e:
-        raise ValueError(f"--set {text}: unreadable value: {' '.join(str(e).split())}") from None
-    return [p.strip() for p in parts], parsed
-
-
-def _check_override_path(text: str, parts: list[str]) -> None:
-    """The fixed levels of a dotted key exist (names the accepted keys where not)."""
-    top = parts[0]
-    if top not in TOP_KEYS:
-        raise ValueError(f"--set {text}: unknown key {top!r}; accepted: {sorted(TOP_KEYS)}")
-    if len(parts) == 1:
-        return
-    if top not in _SECTION_KEYS:
-        raise ValueError(f"--set {text}: {top!r} is a value, not a section")
-    sub = parts[1]
-    if sub not in _SECTION_KEYS[top]:
-        accepted = sorted(_SECTION_KEYS[top])
-        raise ValueError(f"--set {text}: unknown key {sub!r} in {top!r}; accepted: {accepted}")
-    if len(parts) > 2 and f"{top}.{sub}" not in _OPEN_SECTIONS:
-        raise ValueError(f"--set {text}: '{top}.{sub}' is a value, not a section")
-
-
 def apply_overrides(raw: Mapping[str, Any], overrides: list[str]) -> dict[str, Any]:
     """A copy of the raw config ``raw`` with every ``"dotted.key=VALUE"`` of ``overrides`` set
     in order (intermediate sections created as needed). The top two levels are checked here;
     deeper keys (env options, hyperparameters, policy kwargs) by :func:`resolve_config`, whose
-    errors name the section, the unknown key and the accepted ones."""
-    cfg = copy.deepcopy(dict(raw))
-    for text in overrides:
-        parts, value = parse_override(text)
-        _check_override_path(text, parts)
-        node = cfg
-        for k, part in enumerate(parts[:-1]):
-            child = node.get(part)
-            if child is None:
-                child = node[part] = {}
-            elif not isinstance(child, Mapping):
-                where = ".".join(parts[: k + 1])
-                raise ValueError(
-                    f"--set {text}: {where!r} holds {child!r}, not a mapping; set it whole "
-                    f"(e.g. --set {where}={{key: value}})"
-                )
-            else:
-                child = node[part] = dict(child)
-            node = child
-        node[parts[-1]] = value
-    return cfg
+    errors name the section, the unknown key and the accepted ones
+    (:func:`baselines.config_files.apply_overrides`)."""
+    return config_files.apply_overrides(raw, overrides, TOP_KEYS, _SECTION_KEYS, _OPEN_SECTIONS)
 
 
 def available_devices() -> list[str]:

@@ -1,7 +1,8 @@
 """Multi-agent PPO with RLlib on the PettingZoo formation env, on one machine or a Ray cluster.
 
 ``python -m train.train_rllib --config train/configs/rllib_formation.yaml --out DIR
-[--address ADDR] [--num-env-runners N] [--iterations K] [--seed S]`` trains RLlib's PPO (new API
+[--address ADDR] [--num-env-runners N] [--iterations K] [--seed S] [--set KEY=VALUE ...]``
+trains RLlib's PPO (new API
 stack: RLModules, Learners, EnvRunners) on ``auv_envs.formation_v0.parallel_env(**options)``
 through RLlib's ``ParallelPettingZooEnv``. Two policies: ``leader`` (``leader_0``) and
 ``follower``, shared by every follower (parameter sharing; each follower's observation holds its
@@ -28,11 +29,17 @@ Config (``train/configs/rllib_formation.yaml``)::
     algo: {name: PPO, hyperparameters: {...PPOConfig.training...},
            model: {...DefaultModelConfig fields...}}
     ray: {address: null, num_env_runners: 1, num_envs_per_env_runner: 1,
-          num_cpus_per_env_runner: 1, num_learners: 0, num_cpus: null}
+          num_cpus_per_env_runner: 1, num_learners: 0, num_cpus: null, sample_timeout_s: 60}
     iterations: 50
     checkpoint_every: 10        # 0: only the final checkpoint
     seed: 0
     eval: {episodes: 8, seed: 10000, options: {}}
+
+Any key can be overridden with ``--set dotted.key=VALUE`` (repeatable, VALUE read as YAML, as
+``train.train_sb3``'s); ``--iterations``, ``--seed``, ``--address`` and ``--num-env-runners``
+are applied after them. An iteration that samples no env steps (the env runners returned
+nothing within ``ray.sample_timeout_s``, RLlib's 60 s by default, as on a busy machine) stops
+the run with one ``error:`` line (exit 2) before any checkpoint or ``eval.json`` is written.
 
 Writes into ``--out`` (nothing before the config is validated and Ray is importable):
 
@@ -45,7 +52,7 @@ Writes into ``--out`` (nothing before the config is validated and Ray is importa
 * ``eval.json``: the trained policies (``agents.RLlibPolicy``, deterministic) and the analytic
   controller (both speed laws) on the same seeded formation episodes (``train.evaluation``).
 
-``agents.rllib_policy.RLlibPolicy.load(DIR, env)`` acts with the trained policies.
+``agents.RLlibPolicy.load(DIR, env)`` acts with the trained policies.
 """
 
 from __future__ import annotations
@@ -63,6 +70,7 @@ from typing import Any
 
 import numpy as np
 
+from baselines import config_files
 from baselines.cli import ArgumentParser, check_out_dir, run_main
 from baselines.config_files import check_keys, check_min_int, load_yaml, save_yaml
 from train.config import (
@@ -78,7 +86,10 @@ __all__ = [
     "LEADER_MODULE",
     "FOLLOWER_MODULE",
     "RLlibFormationAdapter",
+    "NoSamplesError",
+    "apply_overrides",
     "build_algo_config",
+    "check_sampled",
     "main",
     "make_rllib_env",
     "module_of",
@@ -96,7 +107,7 @@ TOP_KEYS = {"trainer", "env", "algo", "ray", "iterations", "checkpoint_every", "
 ENV_KEYS = {"leader", "leader_variant", "reward_scale", "options"}
 ALGO_KEYS = {"name", "hyperparameters", "model"}
 RAY_KEYS = {"address", "num_env_runners", "num_envs_per_env_runner", "num_cpus_per_env_runner"}
-RAY_KEYS |= {"num_learners", "num_cpus"}
+RAY_KEYS |= {"num_learners", "num_cpus", "sample_timeout_s"}
 EVAL_KEYS = {"episodes", "seed", "options"}
 LEADER_MODES = ("learned", "analytic")
 VARIANTS = ("paper", "feedforward")
@@ -119,6 +130,7 @@ RAY_DEFAULTS: dict[str, Any] = {
     "num_cpus_per_env_runner": 1,
     "num_learners": 0,
     "num_cpus": None,
+    "sample_timeout_s": 60.0,
 }
 EVAL_DEFAULTS: dict[str, Any] = {"episodes": 8, "seed": 10_000, "options": {}}
 #: learner statistics logged per policy (RLlib's result keys)
@@ -198,6 +210,7 @@ def _resolve_ray(raw: Any) -> dict[str, Any]:
     out["num_learners"] = check_min_int("ray.num_learners", out["num_learners"], 0)
     if out["num_cpus"] is not None:
         out["num_cpus"] = check_min_int("ray.num_cpus", out["num_cpus"], 1)
+    out["sample_timeout_s"] = _positive("ray.sample_timeout_s", out["sample_timeout_s"])
     return out
 
 
@@ -258,10 +271,23 @@ def check_with_ray(cfg: dict[str, Any]) -> None:
         raise ValueError(f"algo.hyperparameters {missing} are not PPOConfig.training arguments")
 
 
+#: the sections of the config whose keys are fixed, and those that ``--set`` may go into deeper
+SECTION_KEYS = {"env": ENV_KEYS, "algo": ALGO_KEYS, "ray": RAY_KEYS, "eval": EVAL_KEYS}
+OPEN_SECTIONS = {"env.options", "algo.hyperparameters", "algo.model", "eval.options"}
+
+
+def apply_overrides(raw: Mapping[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """``raw`` with the ``--set dotted.key=VALUE`` overrides set in order (VALUE as YAML;
+    :func:`baselines.config_files.apply_overrides` with this program's keys)."""
+    return config_files.apply_overrides(raw, overrides, TOP_KEYS, SECTION_KEYS, OPEN_SECTIONS)
+
+
 def load_config(path: str | Path, args: argparse.Namespace | None = None) -> dict[str, Any]:
-    """Read ``path``, apply the command-line overrides of ``args``, resolve."""
+    """Read ``path``, apply the command-line overrides of ``args`` (``--set`` first, then the
+    dedicated flags), resolve."""
     raw = load_yaml(path)
     if args is not None:
+        raw = apply_overrides(raw, list(getattr(args, "overrides", None) or []))
         ray_cfg = as_mapping("ray", raw.get("ray"))
         if args.address is not None:
             ray_cfg["address"] = args.address
@@ -412,6 +438,7 @@ def build_algo_config(cfg: dict[str, Any]):
             num_env_runners=r["num_env_runners"],
             num_envs_per_env_runner=r["num_envs_per_env_runner"],
             num_cpus_per_env_runner=r["num_cpus_per_env_runner"],
+            sample_timeout_s=r["sample_timeout_s"],
         )
         .learners(num_learners=r["num_learners"])
         .multi_agent(policies=set(ids), policy_mapping_fn=policy_mapping_fn)
@@ -496,6 +523,29 @@ def progress_fields(cfg: dict[str, Any]) -> list[str]:
     return base
 
 
+class NoSamplesError(ValueError):
+    """A training iteration that sampled no env steps (RLlib's env runners returned nothing
+    within ``ray.sample_timeout_s``): training on would only repeat it."""
+
+
+def check_sampled(row: Mapping[str, Any], previous_steps: float | None, cfg: dict[str, Any]):
+    """The lifetime env-step count of the ``progress.csv`` row ``row``, which must exceed that of
+    the iteration before (``previous_steps``; None before the first): else
+    :class:`NoSamplesError`, naming the iteration and the remedy (``ray.sample_timeout_s``)."""
+    steps = row.get("env_steps")
+    before = 0.0 if previous_steps is None else previous_steps
+    if steps is None or not steps > before:
+        timeout = cfg["ray"]["sample_timeout_s"]
+        raise NoSamplesError(
+            f"iteration {row.get('iteration')} sampled no env steps (lifetime env steps "
+            f"{_fmt(steps)}, {_fmt(before)} before): the env runners returned no samples within "
+            f"ray.sample_timeout_s ({timeout:g} s), as on a busy machine; raise it (--set "
+            f"ray.sample_timeout_s={max(300, 5 * timeout):g}) or give Ray more CPUs "
+            f"(ray.num_cpus, fewer ray.num_env_runners). No checkpoint or eval.json was written"
+        )
+    return steps
+
+
 def _fmt(v: Any) -> str:
     return "-" if v is None else f"{v:.4g}"
 
@@ -544,11 +594,13 @@ def train(cfg: dict[str, Any], out: Path, log=print) -> dict[str, Any]:
         with (out / "progress.csv").open("w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=fields)
             writer.writeheader()
+            steps = None
             for it in range(1, cfg["iterations"] + 1):
                 row = progress_row(it, algo.train(), cfg)
                 writer.writerow(row)
                 f.flush()
                 log(_iteration_line(row, cfg))
+                steps = check_sampled(row, steps, cfg)
                 every = cfg["checkpoint_every"]
                 if every and it % every == 0 and it < cfg["iterations"]:
                     algo.save_to_path(str((out / "checkpoints" / f"iter_{it:06d}").resolve()))
@@ -618,6 +670,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="a Ray cluster: 'auto' or HOST:PORT (omitted: a local Ray)")  # fmt: skip
     p.add_argument("--num-env-runners", type=int, default=None,
                    help="override ray.num_env_runners (remote sampling actors)")  # fmt: skip
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, dotted (ray.sample_timeout_s=300, "
+                        "algo.hyperparameters.lr=1e-4), VALUE as YAML; repeatable")  # fmt: skip
     p.add_argument("--iterations", type=int, default=None, help="override iterations")
     p.add_argument("--seed", type=int, default=None, help="override seed")
     p.add_argument("--overwrite", action="store_true",

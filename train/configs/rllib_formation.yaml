@@ -45,6 +45,8 @@ ray:
   num_cpus_per_env_runner: 1
   num_learners: 0             # 0: learn in the driver
   num_cpus: null              # local Ray only: CPUs it may use (null: all)
+  sample_timeout_s: 60.0      # an env runner's time to return samples (RLlib's default); an
+                              # iteration with none is an error: raise it on a busy machine
 iterations: 50                # PPO iterations (x train_batch_size_per_learner env steps)
 checkpoint_every: 10          # also checkpoint every this many iterations (0: only the last)
 seed: 0
