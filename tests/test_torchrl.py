@@ -183,3 +183,31 @@ def test_benchmarl_mappo_trains_one_iteration(tmp_path):
     assert exp.total_frames == 100 and exp.n_iters_performed == 1
     after = list(exp.policy.parameters())
     assert any(not torch.equal(a, b) for a, b in zip(after, before, strict=True))
+
+
+# --------------------------------------------------------------------------- make_torchrl_env
+@pytest.mark.parametrize("mode", ["disabled", "same_step"])
+def test_make_torchrl_env_float32_and_infos(mode):
+    from auv_envs.integrations.torchrl_env import make_torchrl_env
+
+    env = make_torchrl_env(SINGLE, num_envs=3, autoreset_mode=mode, max_cycles=20)
+    assert env.batch_size == torch.Size([3])
+    assert env.observation_spec["observation"].dtype == torch.float32
+    check_env_specs(env)
+    td = env.rollout(45, break_when_any_done=False)  # two episode ends per sub-env
+    assert td["observation"].dtype == torch.float32
+    assert td["next", "done"].sum().item() == 6
+    assert "cross_track_error" in td.keys()
+    # a float32 torch network takes the observations as they are (no DoubleToFloat)
+    net = torch.nn.Linear(td["observation"].shape[-1], 2)
+    assert net(td["observation"]).shape == (3, 45, 2)
+
+
+def test_make_torchrl_env_float64_without_infos():
+    from auv_envs.integrations.torchrl_env import make_torchrl_env
+
+    env = make_torchrl_env(
+        "auv_envs/FormationFollower-v0", num_envs=2, obs_dtype="float64", infos=False
+    )
+    assert env.observation_spec["observation"].dtype == torch.float64
+    assert list(env.observation_spec.keys()) == ["observation"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from gymnasium import spaces
 
 from auv_envs.tasks.coverage import SUMMARY_KEYS
 
@@ -20,6 +21,29 @@ COVERAGE_INFO_KEYS = tuple(f"coverage_{k}" for k in SUMMARY_KEYS)
 #: task infos that are not passed on: ``reward`` is the step's reward itself (and the name
 #: collides with TorchRL's reward entry)
 DROPPED_TASK_INFOS = ("reward",)
+
+
+#: the observation dtypes the envs accept (``obs_dtype=``): float64, the simulator's own (default),
+#: or float32, what torch networks take (observations cast once, in the env)
+OBS_DTYPES = ("float64", "float32")
+
+
+def check_obs_dtype(obs_dtype) -> np.dtype:
+    """``obs_dtype`` (``"float64"``, ``"float32"``, or the NumPy type / dtype) as a NumPy dtype;
+    ``ValueError`` naming ``obs_dtype`` and the accepted values otherwise."""
+    try:
+        dtype = np.dtype(obs_dtype) if not isinstance(obs_dtype, bool) else None
+    except TypeError:
+        dtype = None
+    if obs_dtype is None or dtype is None or dtype.name not in OBS_DTYPES:
+        raise ValueError(f"obs_dtype must be one of {list(OBS_DTYPES)}, got {obs_dtype!r}")
+    return dtype
+
+
+def obs_box(low, high, dtype) -> spaces.Box:
+    """``Box(low, high)`` in ``dtype`` (the bounds cast first: float32 bounds are the float64
+    ones rounded, and every float64 value inside them stays inside once cast)."""
+    return spaces.Box(np.asarray(low, dtype=dtype), np.asarray(high, dtype=dtype), dtype=dtype)
 
 
 def check_render_mode(render_mode: str | None) -> str | None:

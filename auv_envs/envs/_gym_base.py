@@ -9,10 +9,12 @@ from gymnasium import spaces
 from auv_envs.envs._common import (
     RENDER_MODES,
     RenderMixin,
+    check_obs_dtype,
     check_render_mode,
     check_seed,
     draw_seed,
     infos_per_agent,
+    obs_box,
 )
 from auv_envs.tasks.actions import as_float_array
 
@@ -44,16 +46,21 @@ def make_task_env(cls, render_mode: str | None = None, **kwargs) -> gym.Env:
 
 
 class TaskEnv(RenderMixin, gym.Env):
-    """A single-agent Gymnasium env over ``task`` (its agent 0 of env 0)."""
+    """A single-agent Gymnasium env over ``task`` (its agent 0 of env 0).
+
+    ``obs_dtype``: ``"float64"`` (default, the simulator's values as they are) or ``"float32"``
+    (the observation space and every returned observation in float32, cast once here)."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
-    def __init__(self, task, render_mode: str | None = None):
+    def __init__(self, task, render_mode: str | None = None, obs_dtype="float64"):
         self.render_mode = check_render_mode(render_mode)
+        self.obs_dtype = check_obs_dtype(obs_dtype)
+        self._cast = self.obs_dtype != np.float64
         self.task = task
         self.options = task.options
         self.task_agent_names = getattr(task, "inner", task).agent_names
-        self.observation_space = spaces.Box(task.obs_low, task.obs_high, dtype=np.float64)
+        self.observation_space = obs_box(task.obs_low, task.obs_high, self.obs_dtype)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(task.act_dim,), dtype=np.float32)
         self.metadata = dict(
             self.metadata,
@@ -79,7 +86,7 @@ class TaskEnv(RenderMixin, gym.Env):
         info = infos_per_agent(
             infos, self.task.term_names, self.task.last_terms, self._names, self._indices
         )[self._names[0]]
-        return obs[0, 0], info
+        return self._obs(obs[0, 0]), info
 
     def step(self, action):
         """One step; after a step that ended the episode (terminated or truncated) every
@@ -99,7 +106,10 @@ class TaskEnv(RenderMixin, gym.Env):
         self._render_track()
         term, trunc = bool(terminated[0]), bool(truncated[0])
         self._done = term or trunc
-        return obs[0, 0], float(rewards[0, 0]), term, trunc, info
+        return self._obs(obs[0, 0]), float(rewards[0, 0]), term, trunc, info
+
+    def _obs(self, obs: np.ndarray) -> np.ndarray:
+        return obs.astype(self.obs_dtype) if self._cast else obs
 
     def state(self) -> np.ndarray:
         """Global state of the (whole) simulated fleet, see ``BaseTask.state``."""

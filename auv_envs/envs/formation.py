@@ -23,7 +23,8 @@ are clipped; NaN/inf, wrong shapes, unknown or missing agents raise ``ValueError
 
 ## Observation Space
 
-Per agent ``Box(low, high, (29,), float64)`` at the defaults (:mod:`auv_envs.tasks.observations`):
+Per agent ``Box(low, high, (29,), float64)`` at the defaults (:mod:`auv_envs.tasks.observations`;
+``obs_dtype="float32"``: float32, the global state too):
 
 | idx | name | scale | idx | name | scale |
 |-----|------|-------|-----|------|-------|
@@ -103,10 +104,12 @@ from pettingzoo import ParallelEnv
 
 from auv_envs.envs._common import (
     RenderMixin,
+    check_obs_dtype,
     check_render_mode,
     check_seed,
     draw_seed,
     infos_per_agent,
+    obs_box,
 )
 from auv_envs.tasks.actions import as_float_array
 from auv_envs.tasks.formation import FormationTask
@@ -125,7 +128,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         "render_fps": 10,
     }
 
-    def __init__(self, render_mode: str | None = None, options=None, **kwargs):
+    def __init__(self, render_mode: str | None = None, options=None, obs_dtype="float64", **kwargs):
         if options is None:
             options = FormationOptions.from_kwargs(**kwargs)
         elif kwargs:
@@ -133,24 +136,26 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
                 f"pass either options= or keyword arguments, not both: {sorted(kwargs)}"
             )
         self.render_mode = check_render_mode(render_mode)
+        self.obs_dtype = check_obs_dtype(obs_dtype)
+        self._cast = self.obs_dtype != np.float64
         self.options = options
         self.task = FormationTask(options, num_envs=1)
         self.task_agent_names = self.task.agent_names
         self.possible_agents = list(self.task.agent_names)
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
-        obs_space = spaces.Box(self.task.obs_low, self.task.obs_high, dtype=np.float64)
+        dtype = self.obs_dtype
+        low, high = self.task.obs_low, self.task.obs_high
+        obs_space = obs_box(low, high, dtype)
         self._obs_spaces = {
-            a: obs_space
-            if i == 0
-            else spaces.Box(self.task.obs_low, self.task.obs_high, dtype=np.float64)
+            a: obs_space if i == 0 else obs_box(low, high, dtype)
             for i, a in enumerate(self.possible_agents)
         }
         self._act_spaces = {
             a: spaces.Box(-1.0, 1.0, shape=(self.task.act_dim,), dtype=np.float32)
             for a in self.possible_agents
         }
-        self.state_space = spaces.Box(self.task.state_low, self.task.state_high, dtype=np.float64)
+        self.state_space = obs_box(self.task.state_low, self.task.state_high, dtype)
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / options.sim.dt_s)))
         self._np_random, _ = seeding.np_random()
         self._actions = np.zeros((1, len(self.possible_agents), self.task.act_dim))
@@ -184,6 +189,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         if self.render_mode == "human":
             self.render()
         names = self.possible_agents
+        obs = self._obs(obs)
         return (
             {a: obs[0, i] for i, a in enumerate(names)},
             self._agent_infos(infos),
@@ -213,6 +219,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
             buf[0, i] = act
         obs, rewards, terminated, truncated, infos = self.task.step(buf)
         names = self.possible_agents
+        obs = self._obs(obs)
         r = rewards[0].tolist()
         term, trunc = bool(terminated[0]), bool(truncated[0])
         out = (
@@ -237,4 +244,8 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
 
     def state(self) -> np.ndarray:
         """Global state (all vehicles' states and errors), see ``BaseTask.state``."""
-        return self.task.state()[0]
+        return self._obs(self.task.state()[0])
+
+    def _obs(self, x: np.ndarray) -> np.ndarray:
+        """``x`` in the env's ``obs_dtype`` (``x`` itself for float64)."""
+        return x.astype(self.obs_dtype) if self._cast else x

@@ -60,7 +60,7 @@ __all__ = ["FormationFollowerEnv", "make_env"]
 class FormationFollowerEnv(TaskEnv):
     """Gymnasium env of :class:`~auv_envs.tasks.FormationFollowerTask` (see module docstring)."""
 
-    def __init__(self, render_mode: str | None = None, options=None, **kwargs):
+    def __init__(self, render_mode: str | None = None, options=None, obs_dtype="float64", **kwargs):
         if options is None:
             options = FormationFollowerOptions.from_kwargs(**kwargs)
         elif kwargs:
@@ -68,7 +68,7 @@ class FormationFollowerEnv(TaskEnv):
                 f"pass either options= or keyword arguments, not both: {sorted(kwargs)}"
             )
         task = FormationFollowerTask(options, num_envs=1)
-        super().__init__(task, render_mode)
+        super().__init__(task, render_mode, obs_dtype)
         self._indices = (0,)
 
 

@@ -70,7 +70,8 @@ heading_noise_rad=0.5, speed_noise_mps=0.3, randomize_start=True, reward_weights
 render_mode=None, ...)``: see :mod:`auv_envs.tasks.options`. ``render_mode``: None,
 ``"human"``, ``"rgb_array"`` or ``"rgb_array_list"``, checked before the env is built.
 ``pipeline`` is a built-in name, ``"random"`` (drawn per episode), or (N, 2) / (N, 3)
-waypoints. Unknown keywords raise TypeError.
+waypoints. ``obs_dtype``: ``"float64"`` (default) or ``"float32"`` (the observation space and
+observations). Unknown keywords raise TypeError.
 
 Every numeric option is type- and range-checked at construction: a string, a bool or a list
 where a number is meant, an altitude that would put the vehicle above the surface or into the
@@ -101,14 +102,14 @@ __all__ = ["PipelineFollowingEnv", "make_env"]
 class PipelineFollowingEnv(TaskEnv):
     """Gymnasium env of :class:`~auv_envs.tasks.PipelineFollowingTask` (see module docstring)."""
 
-    def __init__(self, render_mode: str | None = None, options=None, **kwargs):
+    def __init__(self, render_mode: str | None = None, options=None, obs_dtype="float64", **kwargs):
         if options is None:
             options = PipelineFollowingOptions.from_kwargs(**kwargs)
         elif kwargs:
             raise TypeError(
                 f"pass either options= or keyword arguments, not both: {sorted(kwargs)}"
             )
-        super().__init__(PipelineFollowingTask(options, num_envs=1), render_mode)
+        super().__init__(PipelineFollowingTask(options, num_envs=1), render_mode, obs_dtype)
 
 
 def make_env(**kwargs) -> TaskEnv:

@@ -89,9 +89,11 @@ from auv_envs.envs._common import (
     DROPPED_TASK_INFOS,
     FORMATION_INFO_KEYS,
     REWARD_TERM_PREFIX,
+    check_obs_dtype,
     check_vector_seed,
     coverage_columns,
     draw_seed,
+    obs_box,
 )
 from auv_envs.tasks.base import INFO_KEYS
 from auv_envs.tasks.formation import FormationTask
@@ -142,6 +144,8 @@ class FormationVectorEnv:
         num_envs: number of scenarios ``N`` (each with ``n_agents = 1 + n_followers`` AUVs).
         options: a :class:`~auv_envs.tasks.FormationOptions`; or pass the keyword options of
             ``formation_v0.parallel_env`` (``**kwargs``, see :mod:`auv_envs.tasks.options`).
+        obs_dtype: ``"float64"`` (default) or ``"float32"``: the observation and state spaces,
+            the returned observations (``final_obs`` included) and :meth:`state`.
 
     Attributes:
         num_envs: ``N``; n_agents: ``V``; obs_dim, act_dim, state_dim: per-agent sizes.
@@ -167,8 +171,16 @@ class FormationVectorEnv:
     }
     render_mode: str | None = None
 
-    def __init__(self, num_envs: int, options: FormationOptions | None = None, **kwargs: Any):
+    def __init__(
+        self,
+        num_envs: int,
+        options: FormationOptions | None = None,
+        obs_dtype="float64",
+        **kwargs: Any,
+    ):
         num_envs = check_num_envs(num_envs)
+        self.obs_dtype = check_obs_dtype(obs_dtype)
+        self._cast = self.obs_dtype != np.float64
         if options is None:
             options = FormationOptions.from_kwargs(**kwargs)
         elif kwargs:
@@ -183,19 +195,20 @@ class FormationVectorEnv:
         self.obs_dim, self.act_dim, self.state_dim = t.obs_dim, t.act_dim, t.state_dim
         self.agent_names: tuple[str, ...] = tuple(t.agent_names)
         N, V = self.num_envs, self.n_agents
-        self.single_observation_space = spaces.Box(t.obs_low, t.obs_high, dtype=np.float64)
+        dtype = self.obs_dtype
+        self.single_observation_space = obs_box(t.obs_low, t.obs_high, dtype)
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(self.act_dim,), dtype=np.float32)
-        self.observation_space = spaces.Box(
+        self.observation_space = obs_box(
             np.broadcast_to(t.obs_low, (N, V, self.obs_dim)),
             np.broadcast_to(t.obs_high, (N, V, self.obs_dim)),
-            dtype=np.float64,
+            dtype,
         )
         self.action_space = spaces.Box(-1.0, 1.0, shape=(N, V, self.act_dim), dtype=np.float32)
-        self.single_state_space = spaces.Box(t.state_low, t.state_high, dtype=np.float64)
-        self.state_space = spaces.Box(
+        self.single_state_space = obs_box(t.state_low, t.state_high, dtype)
+        self.state_space = obs_box(
             np.broadcast_to(t.state_low, (N, self.state_dim)),
             np.broadcast_to(t.state_high, (N, self.state_dim)),
-            dtype=np.float64,
+            dtype,
         )
         floats = INFO_KEYS + FORMATION_INFO_KEYS + ("altitude_m",)
         floats += ("min_separation_m",) if V > 1 else ()
@@ -255,7 +268,7 @@ class FormationVectorEnv:
         self.episode_seed = seeds.copy()
         infos["episode_seed"] = self.episode_seed.copy()
         self._needs_reset = False
-        return obs, infos
+        return self._obs(obs), infos
 
     def step(
         self, actions: np.ndarray
@@ -266,6 +279,7 @@ class FormationVectorEnv:
         if self._needs_reset:
             raise RuntimeError("step() called before reset()")
         obs, rewards, term, trunc, infos = self.task.step(actions)
+        obs = self._obs(obs)
         _own(infos)  # before the masked reset below, which rewrites some of them
         _flatten(infos, self.task.term_names, self.task.leader)  # the leader before any reset
         done = term | trunc
@@ -274,6 +288,7 @@ class FormationVectorEnv:
             index = np.flatnonzero(done)
             seeds = self._next_seeds(index)
             reset_obs, _ = self.task.reset_rows(seeds, done)  # work on those rows only
+            reset_obs = self._obs(reset_obs)
             obs = obs.copy()
             obs[index] = reset_obs
             self.episode_seed[index] = seeds
@@ -287,7 +302,11 @@ class FormationVectorEnv:
 
     def state(self) -> np.ndarray:
         """Global state ``(N, state_dim)`` of the scenarios now (``BaseTask.state``)."""
-        return self.task.state()
+        return self._obs(self.task.state())
+
+    def _obs(self, x: np.ndarray) -> np.ndarray:
+        """``x`` in the env's ``obs_dtype`` (``x`` itself for float64)."""
+        return x.astype(self.obs_dtype) if self._cast else x
 
     @property
     def unwrapped(self) -> FormationVectorEnv:

@@ -77,11 +77,13 @@ from auv_envs.envs._common import (
     COVERAGE_INFO_KEYS,
     REWARD_TERM_PREFIX,
     RenderMixin,
+    check_obs_dtype,
     check_render_mode,
     check_seed,
     check_vector_seed,
     coverage_columns,
     draw_seed,
+    obs_box,
     task_info_keys,
 )
 from auv_envs.tasks.actions import as_float_array
@@ -129,10 +131,11 @@ class BatchedTaskCore:
     with the keys of the single env's ``info``.
     """
 
-    def __init__(self, task):
+    def __init__(self, task, obs_dtype="float64"):
         if task.n_agents != 1:
             raise ValueError(f"the vector envs need a single-agent task, got {task.n_agents}")
         self.task = task
+        self.obs_dtype = check_obs_dtype(obs_dtype)
         self.num_envs = int(task.num_envs)
         self.act_dim = int(task.act_dim)
         self.obs_dim = int(task.obs_dim)
@@ -206,7 +209,7 @@ class BatchedTaskCore:
             raise ValueError(f"expected {len(idx)} seeds (one per reset env), got {len(seeds)}")
         task_seeds = self.episode_seeds(idx, seeds)
         obs, infos = self.task.reset(seeds=task_seeds, mask=mask)
-        return np.array(obs[:, 0], dtype=np.float64), self.flat_infos(infos)
+        return np.array(obs[:, 0], dtype=self.obs_dtype), self.flat_infos(infos)
 
     def reset_rows(
         self, seeds: Sequence[int | None] | None, mask: np.ndarray
@@ -219,14 +222,14 @@ class BatchedTaskCore:
             raise ValueError(f"expected {len(idx)} seeds (one per reset env), got {len(seeds)}")
         task_seeds = self.episode_seeds(idx, seeds)
         obs, infos = self.task.reset_rows(task_seeds, mask)
-        return np.array(obs[:, 0], dtype=np.float64), self.flat_infos(infos)
+        return np.array(obs[:, 0], dtype=self.obs_dtype), self.flat_infos(infos)
 
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, FlatInfo]:
         """One task step of every sub-env: obs ``(N, D)``, rewards ``(N,)`` float64,
         terminated, truncated ``(N,)`` bool, flat infos. No reset."""
         obs, rew, term, trunc, infos = self.task.step(self.check_actions(actions))
         return (
-            np.array(obs[:, 0], dtype=np.float64),
+            np.array(obs[:, 0], dtype=self.obs_dtype),
             np.array(rew[:, 0], dtype=np.float64),
             np.asarray(term, dtype=bool).copy(),
             np.asarray(trunc, dtype=bool).copy(),
@@ -280,6 +283,8 @@ class TaskVectorEnv(gym.vector.VectorEnv):
             ``FormationFollowerTask``), ``num_envs`` environments.
         autoreset_mode: ``AutoresetMode`` (or its name/value); default ``NEXT_STEP``.
         render_mode: ``None``, ``"rgb_array"`` or ``"human"`` (sub-env 0 only).
+        obs_dtype: ``"float64"`` (default) or ``"float32"``: the observation spaces and the
+            returned observations (``final_obs`` included).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -289,8 +294,9 @@ class TaskVectorEnv(gym.vector.VectorEnv):
         task,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
+        obs_dtype="float64",
     ):
-        self.core = BatchedTaskCore(task)
+        self.core = BatchedTaskCore(task, obs_dtype)
         self.task = task
         self.options = task.options
         self.num_envs = self.core.num_envs
@@ -301,7 +307,7 @@ class TaskVectorEnv(gym.vector.VectorEnv):
             autoreset_mode=self.autoreset_mode,
             render_fps=max(1, round(1.0 / task.dt_s)),
         )
-        self.single_observation_space = spaces.Box(task.obs_low, task.obs_high, dtype=np.float64)
+        self.single_observation_space = obs_box(task.obs_low, task.obs_high, self.core.obs_dtype)
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(task.act_dim,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -430,8 +436,8 @@ class PipelineFollowingVectorEnv(TaskVectorEnv):
     """``auv_envs/PipelineFollowing-v0`` as a native vector env (module docstring).
 
     ``PipelineFollowingVectorEnv(num_envs, autoreset_mode=AutoresetMode.NEXT_STEP,
-    render_mode=None, options=None, **kwargs)``; ``kwargs`` are the single env's
-    (:class:`~auv_envs.tasks.PipelineFollowingOptions`).
+    render_mode=None, options=None, obs_dtype="float64", **kwargs)``; ``kwargs`` are the single
+    env's (:class:`~auv_envs.tasks.PipelineFollowingOptions`).
     """
 
     def __init__(
@@ -440,6 +446,7 @@ class PipelineFollowingVectorEnv(TaskVectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
         options=None,
+        obs_dtype="float64",
         **kwargs: Any,
     ):
         from auv_envs.tasks.options import PipelineFollowingOptions
@@ -447,7 +454,7 @@ class PipelineFollowingVectorEnv(TaskVectorEnv):
 
         opts = _options_of(PipelineFollowingOptions, options, kwargs)
         super().__init__(
-            PipelineFollowingTask(opts, num_envs=num_envs), autoreset_mode, render_mode
+            PipelineFollowingTask(opts, num_envs=num_envs), autoreset_mode, render_mode, obs_dtype
         )
 
 
@@ -465,6 +472,7 @@ class FormationFollowerVectorEnv(TaskVectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
         options=None,
+        obs_dtype="float64",
         **kwargs: Any,
     ):
         from auv_envs.tasks.formation_follower import FormationFollowerTask
@@ -472,5 +480,5 @@ class FormationFollowerVectorEnv(TaskVectorEnv):
 
         opts = _options_of(FormationFollowerOptions, options, kwargs)
         super().__init__(
-            FormationFollowerTask(opts, num_envs=num_envs), autoreset_mode, render_mode
+            FormationFollowerTask(opts, num_envs=num_envs), autoreset_mode, render_mode, obs_dtype
         )
