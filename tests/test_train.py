@@ -370,7 +370,7 @@ def test_a_model_that_loses_vehicles_is_never_the_best():
 
     class Model:
         num_timesteps = 0
-        logger = type("Logger", (), {"record": lambda *a: None})()
+        logger = type("Logger", (), {"record": lambda *a: None, "dump": lambda *a: None})()
 
     cb.model = Model()
     cb.path = Path(tempfile.mkdtemp()) / "eval_log.csv"
@@ -609,3 +609,53 @@ def make_eval_task_for(result: dict):
     from train.envs import make_eval_task
 
     return make_eval_task(result["kind"], 1, result["eval_options"])
+
+
+# ------------------------------------------------------------------ the budget and the last logs
+def test_rounded_budget():
+    assert train_sb3.rounded_budget(20_000, 0, 2048, 1) == (20_480, 10)
+    assert train_sb3.rounded_budget(20_000, 0, 1024, 8) == (24_576, 3)
+    assert train_sb3.rounded_budget(4096, 0, 2048, 1) == (4096, 2)
+    assert train_sb3.rounded_budget(100, 0, 32, 4) == (128, 1)
+    assert train_sb3.rounded_budget(1000, 512, 32, 4) == (1024, 4)  # resumed at 512
+
+
+@pytest.mark.skipif(not HAVE_TB, reason="tensorboard not installed")
+def test_short_run_says_the_rounded_budget_and_logs_everything(tmp_path, capsys):
+    """One rollout (100 steps round up to 128 = 32 x 4): the update's losses and the final
+    evaluation reach TensorBoard (SB3 writes its logs before each update, so without a flush at
+    the end a one-rollout run has none), and the final eval/* equal eval_log.csv's last row."""
+    import csv
+
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    cfg = tiny_config("pipeline")
+    cfg["eval"] = {**cfg["eval"], "every_steps": 0}
+    cfg_path = tmp_path / "c.yaml"
+    cfg_path.write_text(yaml.safe_dump(cfg))
+    out = tmp_path / "run"
+    argv = ["--config", str(cfg_path), "--out", str(out), "--set", "total_timesteps=100",
+            "--num-envs", "4", "--no-progress-bar"]  # fmt: skip
+    assert train_sb3.main(argv) == 0
+    stdout = capsys.readouterr().out
+    line = "total_timesteps 100 rounds up to 128 (1 rollouts of 32 x 4 envs)"
+    assert line in stdout, stdout
+    ea = EventAccumulator(str(out / "tensorboard"))
+    ea.Reload()
+    tags = set(ea.Tags()["scalars"])
+    for tag in ("train/value_loss", "train/approx_kl", "eval/mean_return", "eval/mean_abs_y_e_m"):
+        assert tag in tags, (tag, sorted(tags))
+    (final,) = ea.Scalars("eval/mean_return")
+    assert final.step == 128
+    with (out / "eval_log.csv").open() as f:
+        last = list(csv.DictReader(f))[-1]
+    assert int(last["timesteps"]) == 128
+    assert final.value == pytest.approx(float(last["mean_return"]), rel=1e-6)
+
+
+def test_a_whole_number_of_rollouts_says_nothing():
+    class Model:
+        n_steps, n_envs = 32, 4
+
+    assert train_sb3.budget_note({"total_timesteps": 256}, Model(), 0) is None
+    assert "rounds up to 384" in train_sb3.budget_note({"total_timesteps": 257}, Model(), 0)

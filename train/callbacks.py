@@ -8,7 +8,8 @@
   seconds since the start of this training session, so it restarts on ``--resume``).
 * :class:`PeriodicEvalCallback` evaluates the current model every ``every_steps`` transitions on
   the fixed seeded validation episodes (:func:`train.evaluation.run_episodes`), appends the
-  metrics to ``eval_log.csv``, records them in SB3's logger (``eval/...``) and, when the
+  metrics to ``eval_log.csv``, records them in SB3's logger (``eval/...``, written at the
+  evaluation's step, with what else the logger holds, as SB3's ``EvalCallback``) and, when the
   model is the best so far, calls ``on_best(model, metrics)`` (the training program saves
   ``best_model.zip`` there). Best: the smallest share of lost episodes first (a model that loses
   vehicles never beats one that does not: a lost episode ends early and can show a small mean
@@ -218,6 +219,7 @@ class PeriodicEvalCallback(BaseCallback):
             v = m.get(k)
             if isinstance(v, (int, float)) and np.isfinite(v):
                 self.logger.record(f"eval/{k}", float(v))
+        self.logger.dump(steps)  # at the step of the evaluation, as SB3's EvalCallback
         value = m.get(self.select)
         best = ""
         if isinstance(value, (int, float)) and np.isfinite(value):

@@ -20,7 +20,9 @@ anything is written. Writes into ``--out``:
 * ``tensorboard/``: SB3's logger (``tensorboard --logdir OUT/tensorboard``): losses, entropy,
   KL and clip fraction (PPO), actor/critic losses and the entropy coefficient (SAC), episode
   returns, the env's reward terms (``env/reward_term/<name>``, weighted, mean per step) and
-  errors (``env/abs_cross_track_error_m``, ...), the periodic evaluations (``eval/...``);
+  errors (``env/abs_cross_track_error_m``, ...), the periodic and the final evaluations
+  (``eval/...``, at the step they were made); written out completely at the end (SB3 writes
+  at each rollout; the last update's losses and the final evaluation are flushed after it);
 * ``train_log.csv``: every training episode's return and length over timesteps;
 * ``eval_log.csv``: the periodic evaluations (``eval.every_steps``, and one of the final model)
   on the validation episodes (seeds ``eval.seed + i``, never used for training);
@@ -34,6 +36,10 @@ anything is written. Writes into ``--out``:
   out from both training and selection): mean return, mean/max |y_e|, mean |Delta s|
   (formation), bits per second, lost share, settling; plus training time and versions;
 * ``learning_curve.png``.
+
+SB3 trains whole rollouts (``n_steps x num_envs`` transitions for PPO), so it stops at the
+first multiple of the rollout past ``total_timesteps``; the program says so in one line when
+that is more (``total_timesteps 20000 rounds up to 24576 (12 rollouts of 2048 x 1 envs)``).
 
 Examples::
 
@@ -76,7 +82,17 @@ from train.config import (
 from train.envs import make_eval_task, make_train_env
 from train.evaluation import episode_metrics, run_episodes
 
-__all__ = ["Plan", "evaluate_policies", "main", "parse_args", "prepare", "train"]
+__all__ = [
+    "Plan",
+    "budget_note",
+    "evaluate_policies",
+    "flush_logs",
+    "main",
+    "parse_args",
+    "prepare",
+    "rounded_budget",
+    "train",
+]
 
 DEFAULT_CONFIG = CONFIG_DIR / "ppo_pipeline.yaml"
 #: config keys a resumed run may change (the rest would make it a different run)
@@ -407,6 +423,59 @@ def _clear_run(out: Path) -> None:
         (out / name).unlink(missing_ok=True)
 
 
+def rollout_steps(model) -> tuple[int, int] | None:
+    """``(steps per env, envs)`` of one SB3 rollout: ``n_steps`` for PPO, ``train_freq`` in steps
+    for SAC; None when a rollout's length is not fixed (``train_freq`` in episodes)."""
+    n_envs = int(model.n_envs)
+    if hasattr(model, "n_steps"):
+        return int(model.n_steps), n_envs
+    freq = getattr(model, "train_freq", None)
+    unit = getattr(getattr(freq, "unit", None), "value", None)
+    if freq is not None and unit == "step":
+        return int(freq.frequency), n_envs
+    return None
+
+
+def rounded_budget(total: int, start: int, per_env: int, n_envs: int) -> tuple[int, int]:
+    """``(steps SB3 trains to, rollouts)``: SB3 collects whole rollouts of ``per_env * n_envs``
+    transitions until it has ``total``, starting at ``start``, so it stops at the first
+    multiple of the rollout past ``total``."""
+    size = per_env * n_envs
+    rollouts = -(-(total - start) // size)
+    return start + rollouts * size, rollouts
+
+
+def budget_note(cfg: dict[str, Any], model, start: int) -> str | None:
+    """One line when SB3 will train past ``total_timesteps`` (whole rollouts), e.g.
+    ``total_timesteps 20000 rounds up to 24576 (12 rollouts of 2048 x 1 envs)``; None when the
+    budget is a whole number of rollouts or a rollout has no fixed length."""
+    size = rollout_steps(model)
+    if size is None:
+        return None
+    total = int(cfg["total_timesteps"])
+    end, rollouts = rounded_budget(total, start, *size)
+    if end == total:
+        return None
+    return (
+        f"total_timesteps {total} rounds up to {end} ({rollouts} rollouts of {size[0]} x "
+        f"{size[1]} envs{f', from {start}' if start else ''}): SB3 trains whole rollouts"
+    )
+
+
+def flush_logs(model) -> None:
+    """Write what SB3's logger holds and has not written (the last update's ``train/*`` and the
+    final evaluation's ``eval/*``, which SB3 records after its last dump), with the mean
+    episode return and length of its episode buffer (``rollout/*``), at the final step; the
+    TensorBoard files are complete once the logger is closed."""
+    logger = model.logger
+    buf = list(getattr(model, "ep_info_buffer", None) or [])
+    if buf:
+        logger.record("rollout/ep_rew_mean", float(np.mean([e["r"] for e in buf])))
+        logger.record("rollout/ep_len_mean", float(np.mean([e["l"] for e in buf])))
+    if logger.name_to_value:
+        logger.dump(int(model.num_timesteps))
+
+
 class TrainingInterrupted(Exception):
     """Ctrl-C during training; a checkpoint was saved (``checkpoint``: its step count)."""
 
@@ -464,6 +533,9 @@ def train(plan: Plan) -> dict[str, Any]:
         f"{cfg['total_timesteps']} steps, seed {seed}, device {cfg['device']}",
         flush=True,
     )
+    note = budget_note(cfg, model, start)
+    if note is not None:
+        print(note, flush=True)
     t0 = time.perf_counter()
     try:
         model.learn(
@@ -474,6 +546,7 @@ def train(plan: Plan) -> dict[str, Any]:
         )
     except KeyboardInterrupt:
         checkpoints.save(model)
+        flush_logs(model)
         model.logger.close()
         raise TrainingInterrupted(int(model.num_timesteps), out) from None
     wall = time.perf_counter() - t0
@@ -484,6 +557,7 @@ def train(plan: Plan) -> dict[str, Any]:
         periodic.evaluate_now()  # the final model competes for best too
     if not (out / "best_model.zip").is_file():  # no finite value of the metric: keep the last
         _save_best(out, model, periodic.rows[-1] if periodic.rows else {}, ev["select"])
+    flush_logs(model)
     model.logger.close()
     venv.close()
     t1 = time.perf_counter()
