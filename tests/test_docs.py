@@ -1,5 +1,10 @@
 """The README is short and speaks of the package as it is; every relative link of the README and
-of ``docs/*.md`` points to a file that exists; the code blocks of the docs' usage pages run.
+of ``docs/*.md`` points to a file that exists; every ```python block of ``docs/`` runs as written.
+
+A docs example runs in a fresh interpreter (``python -c``) in an empty temporary folder (what it
+writes stays out of the repository), with the project importable. It is skipped when a package
+it imports is not installed (BenchMARL, Ray, ...), and when the line before its fence is the
+comment ``<!-- not run by the tests: REASON -->`` (an example that needs a training run first).
 
 Links are Markdown links ``[text](target)`` and images ``![alt](target)`` outside fenced code
 blocks; a target with a scheme (``https:``, ``mailto:``) or a bare ``#anchor`` is not a file and
@@ -22,8 +27,8 @@ DOCS = ROOT / "docs"
 README_MAX_CHARS = 12_500
 #: words of revision history and work items, which belong in CHANGELOG.md
 FORBIDDEN = ("issue", "closing note", "this revision", "until this revision")
-#: the docs pages whose ```python blocks are usage examples (run like the README's)
-EXAMPLE_PAGES = ("environments.md", "training.md")
+#: the comment that keeps the next ```python block of a docs page from being run
+NOT_RUN = re.compile(r"<!--\s*not run by the tests:\s*(?P<reason>.*?)\s*-->\s*$")
 BLOCK_TIMEOUT_S = 600.0
 
 _FENCED = re.compile(r"^```.*?^```[ \t]*$", re.DOTALL | re.MULTILINE)
@@ -95,26 +100,67 @@ def test_mkdocs_nav_lists_every_page():
     assert missing == [], f"pages missing from mkdocs.yml's nav: {missing}"
 
 
-def _example_blocks() -> list[tuple[str, str]]:
+def example_blocks(text: str) -> list[tuple[int, str, str | None]]:
+    """``(line of the opening fence, code, reason not to run or None)`` of every ```python
+    block of the Markdown ``text``."""
     out = []
-    for name in EXAMPLE_PAGES:
-        text = (DOCS / name).read_text()
-        for m in _PYTHON.finditer(text):
-            out.append((f"docs/{name}:{text.count(chr(10), 0, m.start()) + 1}", m.group(1)))
+    for m in _PYTHON.finditer(text):
+        line = text.count("\n", 0, m.start()) + 1
+        before = text[: m.start()].rstrip("\n").rsplit("\n", 1)[-1]
+        skip = NOT_RUN.search(before)
+        out.append((line, m.group(1), skip.group("reason") if skip else None))
     return out
 
 
-EXAMPLES = _example_blocks()
+def imported_modules(code: str) -> list[str]:
+    """The top-level modules ``code`` imports (``import a.b``, ``from a import b``)."""
+    import ast
+
+    names = []
+    for node in ast.walk(ast.parse(code)):
+        if isinstance(node, ast.Import):
+            names += [a.name.split(".")[0] for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.append(node.module.split(".")[0])
+    return sorted(set(names))
 
 
-@pytest.mark.parametrize("where, code", EXAMPLES, ids=[w for w, _ in EXAMPLES])
-def test_docs_example_runs(where, code):
+def test_example_extraction():
+    text = (
+        "x\n```python\nimport numpy as np\nfrom auv_envs.core import modem\n```\n"
+        "<!-- not run by the tests: needs runs/x -->\n```python\nimport ray\n```\n"
+        "```bash\nls\n```\n"
+    )
+    blocks = example_blocks(text)
+    assert [(n, r) for n, _, r in blocks] == [(2, None), (7, "needs runs/x")]
+    assert imported_modules(blocks[0][1]) == ["auv_envs", "numpy"]
+
+
+EXAMPLES = [
+    (f"{path.relative_to(ROOT)}:{line}", code, reason)
+    for path in sorted(DOCS.rglob("*.md"))
+    for line, code, reason in example_blocks(path.read_text())
+]
+
+
+@pytest.mark.parametrize("where, code, reason", EXAMPLES, ids=[w for w, _, _ in EXAMPLES])
+def test_docs_example_runs(where, code, reason, tmp_path):
+    import importlib.util
+    import os
+
+    if reason is not None:
+        pytest.skip(f"{where}: {reason}")
+    for name in imported_modules(code):
+        if importlib.util.find_spec(name) is None:
+            pytest.skip(f"{where} needs {name!r}, not installed")
+    path = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     proc = subprocess.run(
         [sys.executable, "-c", code],
         capture_output=True,
         text=True,
         timeout=BLOCK_TIMEOUT_S,
-        cwd=ROOT,
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": path},
     )
     assert proc.returncode == 0, f"{where} failed:\n{proc.stderr[-3000:]}"
 

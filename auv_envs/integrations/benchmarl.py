@@ -8,9 +8,15 @@ Usage (``pip install benchmarl``; BenchMARL 1.5 pins ``torchrl < 0.12``, see ``d
     from auv_envs.integrations.benchmarl import formation_task
 
     task = formation_task(episode_length_s=60.0)  # keyword options of formation_v0.parallel_env
+    cfg = ExperimentConfig.get_from_yaml()
+    cfg.loggers = ["csv"]  # the default ["csv", "wandb"] needs wandb installed
+    cfg.sampling_device = cfg.train_device = cfg.buffer_device = "cpu"
+    cfg.max_n_frames = 300_000
     mlp = MlpConfig.get_from_yaml()
     Experiment(task=task, algorithm_config=MappoConfig.get_from_yaml(), model_config=mlp,
-               critic_model_config=mlp, seed=0, config=ExperimentConfig.get_from_yaml()).run()
+               critic_model_config=mlp, seed=0, config=cfg).run()
+
+(``docs/torchrl.md`` has a short version of it that the tests run.)
 
 The task builds ``torchrl.envs.PettingZooWrapper(env=formation_v0.parallel_env(**options))`` with
 continuous actions, the global state (``parallel_env().state()``, for MAPPO's centralised critic)
