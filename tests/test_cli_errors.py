@@ -90,7 +90,7 @@ def write_yaml(tmp: Path, data, name: str = "c.yaml") -> Path:
     return p
 
 
-@pytest.mark.parametrize("module", [*SCRIPTS, "baselines.controllability"])
+@pytest.mark.parametrize("module", [*SCRIPTS, "baselines.controllability", "baselines.enjoy"])
 def test_help_works_without_optional_dependencies(module):
     """``--help`` with torch, SB3, tensorboard, the peers, Pillow, imageio and numba blocked."""
     code = (
