@@ -65,7 +65,7 @@ benchmarks the analytic policies only (fast, no torch).
 
 Example::
 
-    python -m baselines.benchmark --out results/benchmark --runs runs/ppo_pipeline
+    python -m baselines.benchmark --out results/benchmark --runs runs/my_ppo_pipeline
     python -m baselines.benchmark --quick --out results/benchmark_quick
 """
 

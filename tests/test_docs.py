@@ -190,3 +190,28 @@ def test_mkdocs_hook_rewrites_links_to_repository_files(tmp_path):
     assert "[code](../cfg.yaml)" in out
     out = rewrite(text, docs, docs, tmp_path.resolve(), "https://example.org/auv_envs/")
     assert "[`cfg.yaml`](https://example.org/auv_envs/blob/main/cfg.yaml)" in out
+
+
+def run_folders_named_like_shipped_models(text: str, shipped: list[str]) -> list[str]:
+    """The ``runs/NAME`` of ``text`` whose NAME is a shipped model's: the benchmark labels a run
+    by its folder name, so such an example run would stand in the tables as the shipped model."""
+    found = re.findall(r"\bruns/([A-Za-z0-9_.-]+)", text)
+    return sorted({f"runs/{n}" for n in found if n in shipped})
+
+
+def test_example_runs_are_not_named_like_shipped_models():
+    from agents.trained import pretrained_names
+
+    shipped = pretrained_names()
+    assert run_folders_named_like_shipped_models(
+        "--out runs/ppo_pipeline and runs/my_ppo_pipeline, runs/ppo_pipeline_s1", ["ppo_pipeline"]
+    ) == ["runs/ppo_pipeline"]
+    files = [README, *sorted(DOCS.rglob("*.md"))]
+    for folder in ("agents", "baselines", "train"):
+        files += sorted((ROOT / folder).rglob("*.py")) + sorted((ROOT / folder).rglob("*.yaml"))
+    bad = {
+        str(p.relative_to(ROOT)): hits
+        for p in files
+        if (hits := run_folders_named_like_shipped_models(p.read_text(), shipped))
+    }
+    assert bad == {}, f"example runs named like shipped models: {bad}"

@@ -43,10 +43,10 @@ that is more (``total_timesteps 20000 rounds up to 24576 (12 rollouts of 2048 x 
 
 Examples::
 
-    python -m train.train_sb3 --config train/configs/ppo_pipeline.yaml --out runs/ppo_pipeline
+    python -m train.train_sb3 --config train/configs/ppo_pipeline.yaml --out runs/my_ppo_pipeline
     python -m train.train_sb3 --config train/configs/ppo_pipeline.yaml --out runs/ppo_512 \\
         --set algo.hyperparameters.n_steps=512 --set env.options.pipeline=s_curve
-    python -m train.train_sb3 --out runs/ppo_pipeline --resume --total-timesteps 5000000
+    python -m train.train_sb3 --out runs/my_ppo_pipeline --resume --total-timesteps 5000000
 """
 
 from __future__ import annotations
