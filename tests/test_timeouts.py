@@ -12,7 +12,8 @@ TESTS = Path(__file__).resolve().parent
 #: the shortest subprocess timeout a test may set (seconds)
 MIN_TIMEOUT_S = 300.0
 
-_TIMEOUT = re.compile(r"\btimeout=(?P<value>[0-9][0-9_.eE]*)")
+#: a ``timeout=N`` keyword argument (not a dotted config key such as ``ray.timeout=3``)
+_TIMEOUT = re.compile(r"(?<![\w.])timeout=(?P<value>[0-9][0-9_.eE]*)")
 _TIMEOUT_CONST = re.compile(r"^[A-Z_]*TIMEOUT_S\s*=\s*(?P<value>[0-9][0-9_.eE]*)", re.MULTILINE)
 _WALL_ASSERT = re.compile(r"^\s*assert\s+(elapsed|wall|dt_wall)\w*\s*[<>]", re.MULTILINE)
 
@@ -29,7 +30,7 @@ def wall_clock_asserts(text: str) -> list[str]:
 
 def test_detection():
     text = "run(x, timeout=60)\nBLOCK_TIMEOUT_S = 15.0\nrun(y, timeout=600)\n"
-    text += "    assert elapsed < 5\n"
+    text += "    assert elapsed < 5\n" + 'override("ray.timeout=3")\n'
     assert short_timeouts(text) == ["timeout=60", "BLOCK_TIMEOUT_S = 15.0"]
     assert wall_clock_asserts(text) == ["assert elapsed <"]
 
