@@ -86,6 +86,13 @@ def test_readme_has_no_history_words(word):
     assert word not in text, f"README.md says {word!r}: history goes to CHANGELOG.md"
 
 
+@pytest.mark.parametrize("word", FORBIDDEN)
+def test_docs_pages_have_no_history_words(word):
+    """The docs speak about the package as it is: no work items or revision history."""
+    said = [p.name for p in sorted(DOCS.glob("*.md")) if word in p.read_text().lower()]
+    assert not said, f"{said} say {word!r}: history goes to CHANGELOG.md"
+
+
 def test_readme_keeps_the_two_commands():
     text = README.read_text()
     assert "python -m baselines.reproduce_paper --out results/paper" in text
