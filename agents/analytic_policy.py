@@ -248,7 +248,7 @@ class AnalyticCore:
         """Pipeline arc length (m) of vehicles ``who`` whose virtual targets are at lane arc
         lengths ``s`` (m): ``sigma_n = s + d_n (psi_Fn(s) - psi_F1(0))``, the inverse of the
         along-path map ``g_n`` (as ``Simulator.sigma_of``)."""
-        psi = self._lanes.lookup(who, s).psi
+        psi = self._lanes.psi_at(who, s)
         return s + self.d[who] * (psi - self._psi0)
 
     def _inputs(self, obs: np.ndarray, agents: np.ndarray | None):

@@ -240,7 +240,9 @@ class LearnedGatePolicy(EventTriggerPolicy):
     def _decide(self, features: np.ndarray) -> np.ndarray:
         if self.obs_normalizer is not None:
             features = self.obs_normalizer.normalize_obs(features)
-        act, _ = self.model.predict(features.astype(np.float32), deterministic=True)
+        from agents.trained import deterministic_actions
+
+        act = deterministic_actions(self.model, features.astype(np.float32))
         return np.asarray(act).reshape(-1) == 1
 
     def reset(self, seed: int | None = None, envs=None) -> None:

@@ -60,6 +60,7 @@ from auv_envs.yaml_io import safe_load
 __all__ = [
     "PRETRAINED_DIR",
     "TrainedPolicy",
+    "deterministic_actions",
     "load_obs_normalizer",
     "obs_normalizer_for",
     "obs_stats_path",
@@ -137,6 +138,36 @@ def obs_stats_path(model_path: str | Path) -> Path:
     ``model.zip``, ``best_vecnormalize.pkl`` beside ``best_model.zip``."""
     p = Path(model_path)
     return p.with_name(p.stem.replace("model", "vecnormalize") + ".pkl")
+
+
+def deterministic_actions(model: Any, obs: np.ndarray) -> np.ndarray:
+    """``model.predict(obs, deterministic=True)[0]`` of an SB3 model for a batch ``obs (N,
+    obs_dim)`` of a Box observation space, the same numbers without its per-call overhead:
+    the policy is put in eval mode only when it is not (SB3 switches it at every call), and the
+    array goes to the policy's own ``_predict`` directly (SB3's ``obs_to_tensor`` checks are for
+    user input of any shape). Any other observation space, and a model that is not an SB3
+    model (anything with ``predict``), goes through ``model.predict``."""
+    from gymnasium import spaces
+
+    policy = getattr(model, "policy", None)
+    if (
+        not hasattr(policy, "_predict")
+        or not isinstance(getattr(policy, "observation_space", None), spaces.Box)
+        or np.ndim(obs) != 2
+    ):
+        return model.predict(obs, deterministic=True)[0]
+    import torch as th
+
+    if policy.training:
+        policy.set_training_mode(False)
+    with th.no_grad():
+        act = policy._predict(th.as_tensor(obs, device=policy.device), deterministic=True)
+    act = act.cpu().numpy().reshape((-1, *policy.action_space.shape))
+    if isinstance(policy.action_space, spaces.Box):  # as SB3's predict
+        if policy.squash_output:
+            return policy.unscale_action(act)
+        return np.clip(act, policy.action_space.low, policy.action_space.high)
+    return act
 
 
 def load_obs_normalizer(model_path: str | Path) -> Any | None:
@@ -477,7 +508,7 @@ class TrainedPolicy:
         flat = obs.reshape(-1, obs.shape[-1])
         if self.obs_normalizer is not None:
             flat = self.obs_normalizer.normalize_obs(flat)
-        act, _ = self.model.predict(flat, deterministic=True)
+        act = deterministic_actions(self.model, flat)
         act = np.clip(np.asarray(act, dtype=np.float64), -1.0, 1.0)
         return act.reshape(lead + act.shape[-1:])
 

@@ -196,6 +196,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="reduced grid: every scenario and policy, 1 episode each (--episodes "
                    "overrides), episodes cut to 120 s (the config's quick: section)")  # fmt: skip
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes running the (scenario, policy) jobs; default: the CPUs this "
+                   "process may use; the results do not depend on it")  # fmt: skip
     return p.parse_args(argv)
 
 
@@ -461,44 +464,41 @@ def check_scenarios(cfg: dict[str, Any]) -> None:
 
 
 def run(
-    cfg: dict[str, Any], specs: list[PolicySpec] | None = None
+    cfg: dict[str, Any], specs: list[PolicySpec] | None = None, workers: int = 1
 ) -> tuple[list[dict[str, Any]], dict[str, dict], list[str]]:
     """Every (scenario, policy); returns the result rows (with their intervals and ranks), the
-    rollouts by scenario and policy (for the trajectory plots) and the skip notes. ``specs``:
-    :func:`policy_specs` of ``cfg`` (built here when None)."""
+    rollouts of episode 0 by scenario and policy (:func:`first_episode`, for the plots) and the
+    skip notes. ``specs``:
+    :func:`policy_specs` of ``cfg`` (built here when None). ``workers > 1`` runs the jobs in
+    that many processes (:func:`baselines.job_pool.ordered_map`; each builds
+    :func:`policy_specs` of ``cfg`` itself, so ``specs`` must be those); the rows are the same
+    as with one (only ``wall_s`` differs)."""
     from tqdm import tqdm
 
-    from baselines.stats import interval_ranks, summarise
-    from train.evaluation import episode_metrics, episode_values, run_episodes
+    from baselines.job_pool import ordered_map
+    from baselines.stats import interval_ranks
 
     if specs is None:
         specs = policy_specs(cfg)
-    jobs = [(sc, sp) for sc in cfg["scenarios"] for sp in specs if sp.flies(sc)]
+    jobs = [(k, sp.name) for k, sc in enumerate(cfg["scenarios"]) for sp in specs if sp.flies(sc)]
+    if workers > 1 and [s.name for s in specs] != [s.name for s in policy_specs(dict(cfg))]:
+        raise ValueError("run(workers > 1) needs the policy_specs of cfg (the workers build them)")
     rows: list[dict[str, Any]] = []
     rollouts: dict[str, dict] = {sc["name"]: {} for sc in cfg["scenarios"]}
     notes: list[str] = []
-    bar = tqdm(jobs, desc="benchmark", unit="run", file=sys.stderr)
-    for sc, sp in bar:
-        bar.set_postfix_str(f"{sc['name']} / {sp.name}")
-        t0 = time.perf_counter()
-        task = make_task(sc["env"], sc["episodes"], {**sc["options"], **sp.options})
-        try:
-            policy = sp.make(task)
-        except ValueError as e:
-            note = f"{sp.name} skipped on {sc['name']}: {e}"
+    bar = tqdm(total=len(jobs), desc="benchmark", unit="run", file=sys.stderr)
+    state = (cfg, {s.name: s for s in specs})
+    results = ordered_map(run_job, jobs, _job_state, (cfg,), workers, state)
+    for (k, name), (row, ro, note) in zip(jobs, results, strict=True):
+        bar.set_postfix_str(f"{cfg['scenarios'][k]['name']} / {name}")
+        bar.update()
+        if note is not None:
             warnings.warn(note, stacklevel=1)
             notes.append(note)
             continue
-        seeds = cfg["seed"] + np.arange(sc["episodes"])
-        ro = run_episodes(task, policy, seeds)
-        agents = np.arange(1, task.n_agents) if sc["env"] == "formation" else None
-        m = episode_metrics(ro, agents, cfg["settling"])
-        ci = summarise(episode_values(ro, agents), HEADLINE, seed=cfg["seed"])
-        rows.append(
-            {"scenario": sc["name"], "split": sc["split"], "env": sc["env"],
-             "policy": sp.name, **m, **ci, "wall_s": time.perf_counter() - t0}
-        )  # fmt: skip
-        rollouts[sc["name"]][sp.name] = ro
+        rows.append(row)
+        rollouts[row["scenario"]][name] = ro
+    bar.close()
     for r in rows:
         r["rank"] = 0
     for env, metric in RANK_METRIC.items():
@@ -506,6 +506,57 @@ def run(
         for r, k in zip(mine, interval_ranks(mine, metric), strict=True):
             r["rank"] = k
     return rows, rollouts, notes
+
+
+#: the time-major ``(T, E, ...)`` and the per-episode ``(E,)`` arrays of a Rollout
+_TIME_MAJOR = ("rewards", "s_e", "y_e", "psi_e", "delta_s", "active", "slot_distance",
+               "bits_sent", "action_sq", "power_w", "collision", "grounded", "lost_vehicle",
+               "min_separation")  # fmt: skip
+_PER_EPISODE = ("lengths", "lost", "seeds")
+
+
+def first_episode(ro: Any) -> Any:
+    """Episode 0 of a :class:`train.evaluation.Rollout` (every array cut to it, ``E = 1``):
+    what the figures draw, without holding every episode's records of every job (16 episodes of
+    400 s of 15 policies on 40 scenarios would be gigabytes)."""
+    import dataclasses
+
+    cut = {k: getattr(ro, k)[:, :1] for k in _TIME_MAJOR if getattr(ro, k) is not None}
+    cut.update({k: getattr(ro, k)[:1] for k in _PER_EPISODE})
+    if ro.coverage is not None:
+        cut["coverage"] = {k: v[:1] for k, v in ro.coverage.items()}
+    return dataclasses.replace(ro, **cut)
+
+
+def _job_state(cfg: dict[str, Any]) -> tuple[dict[str, Any], dict[str, PolicySpec]]:
+    """A worker's state: the config and its policies by name."""
+    return cfg, {s.name: s for s in policy_specs(cfg)}
+
+
+def run_job(
+    state: tuple[dict[str, Any], dict[str, PolicySpec]], job: tuple[int, str]
+) -> tuple[dict[str, Any] | None, Any, str | None]:
+    """One (scenario index, policy name) job of :func:`run`: ``(row, rollout, None)``, or
+    ``(None, None, note)`` when the policy does not fit the scenario."""
+    from baselines.stats import summarise
+    from train.evaluation import episode_metrics, episode_values, run_episodes
+
+    cfg, specs = state
+    sc, sp = cfg["scenarios"][job[0]], specs[job[1]]
+    t0 = time.perf_counter()
+    task = make_task(sc["env"], sc["episodes"], {**sc["options"], **sp.options})
+    try:
+        policy = sp.make(task)
+    except ValueError as e:
+        return None, None, f"{sp.name} skipped on {sc['name']}: {e}"
+    seeds = cfg["seed"] + np.arange(sc["episodes"])
+    ro = run_episodes(task, policy, seeds)
+    agents = np.arange(1, task.n_agents) if sc["env"] == "formation" else None
+    m = episode_metrics(ro, agents, cfg["settling"])
+    ci = summarise(episode_values(ro, agents), HEADLINE, seed=cfg["seed"])
+    row = {"scenario": sc["name"], "split": sc["split"], "env": sc["env"],
+           "policy": sp.name, **m, **ci, "wall_s": time.perf_counter() - t0}  # fmt: skip
+    return row, first_episode(ro), None
 
 
 def baseline_names(specs: list[PolicySpec]) -> set[str]:
@@ -828,18 +879,38 @@ def plot_timeseries(name: str, rollouts: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+def _no_state() -> bool:
+    return True
+
+
+def plot_figure(_state: Any, job: tuple[str, str, Any, str]) -> None:
+    """One figure job of :func:`main` (a :func:`baselines.job_pool.ordered_map` job):
+    ``("metrics", "", rows, folder)`` writes ``metrics.png``, ``("scenario", name, rollouts by
+    policy, folder)`` the scenario's ``trajectories_<name>.png`` and ``timeseries_<name>.png``."""
+    kind, name, data, out = job
+    if kind == "metrics":
+        plot_metrics(data, Path(out) / "metrics.png")
+        return
+    plot_trajectories(name, data, Path(out) / f"trajectories_{name}.png")
+    plot_timeseries(name, data, Path(out) / f"timeseries_{name}.png")
+
+
 def main(argv: list[str] | None = None) -> int:
     """The command line; user mistakes raise (``python -m`` prints them through
     :func:`baselines.cli.run_main` as one ``error: ...`` line, exit status 2). Everything is
     checked (config, scenarios, run folders, torch for trained runs, the output folder) before
     anything runs, and files are written only once the benchmark has run."""
+    from baselines.job_pool import default_workers
+
     args = parse_args(argv)
+    workers = default_workers() if args.workers is None else args.workers
+    workers = check_min_int("--workers", workers, 1)
     cfg = resolve_config(load_yaml(args.config), args)
     out = check_out_dir(args.out)
     check_scenarios(cfg)
     specs = policy_specs(cfg)
     t0 = time.perf_counter()
-    rows, rollouts, notes = run(cfg, specs)
+    rows, rollouts, notes = run(cfg, specs, workers)
     from baselines.stats import aggregate_scores
 
     agg = aggregate_scores(rows, baseline_names(specs), RANK_METRIC, seed=cfg["seed"])
@@ -857,12 +928,13 @@ def main(argv: list[str] | None = None) -> int:
             w.writerows(groups)
         written.append("seeds.csv")
     if not args.no_plots and rows:
-        plot_metrics(rows, out / "metrics.png")
+        from baselines.job_pool import ordered_map
+
+        figures = [("metrics", "", rows, str(out))]
+        figures += [("scenario", name, ros, str(out)) for name, ros in rollouts.items() if ros]
+        for _ in ordered_map(plot_figure, figures, _no_state, (), workers, True):
+            pass
         written.append("metrics.png")
-        for name, ros in rollouts.items():
-            if ros:
-                plot_trajectories(name, ros, out / f"trajectories_{name}.png")
-                plot_timeseries(name, ros, out / f"timeseries_{name}.png")
         written += ["trajectories_<scenario>.png", "timeseries_<scenario>.png"]
     print(headline_table(rows))
     for n in notes:

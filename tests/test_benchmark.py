@@ -277,8 +277,8 @@ def test_same_seeds_for_every_policy():
     assert not notes
     a, b = (r for r in rows if r["scenario"] == "short_pipe")
     assert a["mean_return"] == b["mean_return"] and a["max_abs_y_e_m"] == b["max_abs_y_e_m"]
-    ro = rollouts["short_pipe"]["analytic_paper"]
-    assert list(ro.seeds) == [5, 6] and ro.xy.shape[1:] == (1, 2)
+    ro = rollouts["short_pipe"]["analytic_paper"]  # episode 0 (of seed 5), for the figures
+    assert list(ro.seeds) == [5] and ro.xy.shape[1:] == (1, 2) and ro.y_e.shape[1] == 1
 
 
 @pytest.mark.parametrize(

@@ -241,3 +241,36 @@ def test_reference_leader_of_formation_follower_flies_the_schedule() -> None:
     for _ in range(400):
         task.step(np.zeros((1, 1, task.act_dim)))
     assert abs(task.sim.state[0, 0, st.U] - 0.5) < 0.05
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"channel": "nanomodem", "inspection_stops": STOPS},
+        {"channel": {"preset": "micromodem", "timestamped": True}, "speed_schedule": SCHEDULE},
+        # the leader falls silent at 10 s: the followers take over and transmit too
+        {"leader_failure_time": 10.0, "leader_failure_mode": "silent",
+         "channel": {"loss_model": "bernoulli", "loss_probability": 0.2}},
+    ],
+)  # fmt: skip
+def test_fleet_bits_are_what_the_channel_carried(options) -> None:
+    """The benchmark's fleet / leader / follower bit rates times the episode's duration are the
+    bits the channel itself counted as sent (its per-vehicle ``bits_sent_total``), episode by
+    episode, under the event trigger (messages at irregular times)."""
+    from agents import EventTriggerPolicy
+    from baselines.benchmark import make_task
+    from train.evaluation import episode_values, run_episodes
+
+    task = make_task("formation", 3, {"episode_length_s": 40.0, **options})
+    policy = EventTriggerPolicy(task, variant="feedforward", threshold_m=0.05, max_interval_s=5.0)
+    ro = run_episodes(task, policy, np.array([7, 8, 9]))
+    assert (ro.lengths == ro.lengths[0]).all()  # every episode ran to its end
+    v = episode_values(ro, np.arange(1, task.n_agents))
+    duration = ro.lengths * ro.dt_s
+    carried = task.sim.channel.bits_sent_total  # (E, V) bit, since the reset
+    assert carried.sum() > 0
+    np.testing.assert_allclose(v["fleet_bits_per_s"] * duration, carried.sum(axis=1))
+    np.testing.assert_allclose(v["leader_bits_per_s"] * duration, carried[:, 0])
+    np.testing.assert_allclose(v["follower_bits_per_s"] * duration, carried[:, 1:].sum(axis=1))
+    if "leader_failure_time" in options:
+        assert (carried[:, 1:].sum(axis=1) > 0).all()  # the followers did send

@@ -233,6 +233,10 @@ def test_missing_sb3_names_the_install(tmp_path, capsys, monkeypatch):
             lambda tmp: ["--config", str(write_yaml(tmp, TINY_BENCH)), "--episodes", "0"],
             ["--episodes", ">= 1"],
         ),  # fmt: skip
+        (
+            lambda tmp: ["--config", str(write_yaml(tmp, TINY_BENCH)), "--workers", "0"],
+            ["--workers", ">= 1"],
+        ),  # fmt: skip
     ],
 )
 def test_benchmark_user_errors(tmp_path, capsys, setup, words):

@@ -438,6 +438,17 @@ class PathBank:
             c = np.where(extra != 0.0, 0.0, c)
         return PathPoint(x, y, z, psi, c)
 
+    def psi_at(self, path_index: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """The path angle (rad) of :meth:`lookup` alone (the same arithmetic, bit for bit,
+        without the position, depth and curvature): paths ``path_index`` at arc lengths ``s``."""
+        path_index = np.asarray(path_index, dtype=np.intp)
+        sc = np.clip(np.asarray(s, dtype=float), 0.0, self.lengths[path_index])
+        u = sc / self.ds[path_index]
+        k = np.minimum(u.astype(np.intp), self.n_samples[path_index] - 2)
+        t = u - k
+        i0 = path_index * self.kmax + k
+        return self._psi[i0] + t * (self._psi[i0 + 1] - self._psi[i0])
+
     def _depth_at(
         self, i0: np.ndarray, t: np.ndarray, ds: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
