@@ -169,10 +169,19 @@ def test_every_kind_with_every_link_is_configured():
             assert f"bits_{kind}_{link}" in names
 
 
-#: the reduced run: the paper link and the micromodem without timestamps (its airtime lag
-#: makes the richest broadcast's error largest, the hardest case), 200 s, two episodes
-REDUCED = [f"bits_{k}_{link}" for k in ("stops", "schedule", "current")
-           for link in ("paper", "micromodem")]  # fmt: skip
+#: the reduced run: every "bits matter" scenario, 200 s, two episodes
+LINKS = ("paper", "nanomodem", "nanomodem_ts", "micromodem", "micromodem_ts")
+REDUCED = [f"bits_{k}_{link}" for k in ("stops", "schedule", "current") for link in LINKS]
+
+
+def test_the_ladder_runs_from_every_step_to_one_message_per_mission():
+    """The period ladder of pareto.yaml (docs/baselines.md, section 4): the richest broadcast is
+    every env step, the cheapest one message per mission (a period at least as long as every
+    bits scenario, so that its only message is the one at t = 0)."""
+    richest, cheapest = _periods()
+    assert richest == FormationTask(FormationOptions(), 1).dt_s
+    longest = max(float(s["options"].get("episode_length_s", 300.0)) for s in _bits_scenarios())
+    assert cheapest >= longest
 
 
 @pytest.mark.parametrize("name", REDUCED)
