@@ -184,6 +184,17 @@ def test_the_ladder_runs_from_every_step_to_one_message_per_mission():
     assert cheapest >= longest
 
 
+def test_slowest_usable_period_is_below_the_observed_age_bound():
+    from auv_envs.tasks.observations import AGE_BOUND, AGE_SCALE
+    from baselines.bits_matter import USABLE_AGE_S, slowest_usable
+
+    assert USABLE_AGE_S == AGE_BOUND * AGE_SCALE
+    cfg = load_yaml(CONFIG_DIR / "pareto.yaml")
+    assert slowest_usable(cfg["periodic"]["periods_s"]) == 60.0
+    assert slowest_usable([0.1, 64.0, 120.0]) == 0.1
+    assert np.isnan(slowest_usable([64.0, 400.0]))
+
+
 @pytest.mark.parametrize("name", REDUCED)
 def test_cheapest_periodic_broadcast_is_10x_worse(name):
     sc = next(s for s in _bits_scenarios() if s["name"] == name)

@@ -69,8 +69,10 @@ scenarios:
     quick: false
     options: {<<: *p_current, channel: {preset: micromodem, timestamped: true}}
 periodic:                   # analytic_periodic: a message every period (s), multiples of dt_s
-  periods_s: [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0, 120.0, 400.0]  # 400 s: once per
-  # mission (a message at t = 0 only) on every scenario here, pure dead reckoning
+  periods_s: [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0, 60.0, 120.0, 400.0]  # the ladder:
+  # 0.1 s (every step) the richest; 60 s the slowest the followers can use (a message's age
+  # reads as unknown beyond 64 s); 400 s the cheapest, once per mission (a message at t = 0
+  # only) on every scenario here, pure dead reckoning (docs/baselines.md, section 4)
 event:                      # analytic_event: a message when the followers' prediction is off
   thresholds_m: [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0]   # by more than this (m)
   max_interval_s: 5.0       # heartbeat (s), < the env's leader_timeout_s (10 s)
