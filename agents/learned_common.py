@@ -1,5 +1,5 @@
-"""What the learned policies share: the task under an env, and the observation statistics saved
-beside a model.
+"""What the learned policies share: the task under an env, the observation statistics saved
+beside a model, and SB3's deterministic actions without its per-call overhead.
 
 :class:`agents.TrainedPolicy` (:mod:`agents.trained`) and
 :class:`agents.learned_gate.LearnedGatePolicy` both use these helpers; they live here so that
@@ -16,7 +16,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["load_obs_normalizer", "obs_normalizer_for", "obs_stats_path"]
+import numpy as np
+
+__all__ = ["deterministic_actions", "load_obs_normalizer", "obs_normalizer_for", "obs_stats_path"]
 
 
 def _task_of(env) -> Any:
@@ -62,3 +64,33 @@ def obs_normalizer_for(model, config: dict[str, Any], given: Any = None) -> Any 
             "best_model.zip) must lie beside the model file"
         )
     return norm
+
+
+def deterministic_actions(model: Any, obs: np.ndarray) -> np.ndarray:
+    """``model.predict(obs, deterministic=True)[0]`` of an SB3 model for a batch ``obs (N,
+    obs_dim)`` of a Box observation space, the same numbers without its per-call overhead:
+    the policy is put in eval mode only when it is not (SB3 switches it at every call), and the
+    array goes to the policy's own ``_predict`` directly (SB3's ``obs_to_tensor`` checks are for
+    user input of any shape). Any other observation space, and a model that is not an SB3
+    model (anything with ``predict``), goes through ``model.predict``."""
+    from gymnasium import spaces
+
+    policy = getattr(model, "policy", None)
+    if (
+        not hasattr(policy, "_predict")
+        or not isinstance(getattr(policy, "observation_space", None), spaces.Box)
+        or np.ndim(obs) != 2
+    ):
+        return model.predict(obs, deterministic=True)[0]
+    import torch as th
+
+    if policy.training:
+        policy.set_training_mode(False)
+    with th.no_grad():
+        act = policy._predict(th.as_tensor(obs, device=policy.device), deterministic=True)
+    act = act.cpu().numpy().reshape((-1, *policy.action_space.shape))
+    if isinstance(policy.action_space, spaces.Box):  # as SB3's predict
+        if policy.squash_output:
+            return policy.unscale_action(act)
+        return np.clip(act, policy.action_space.low, policy.action_space.high)
+    return act

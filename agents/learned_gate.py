@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 
 from agents.event_trigger import EventTriggerCore, EventTriggerPolicy
-from agents.learned_common import _task_of, obs_normalizer_for
+from agents.learned_common import _task_of, deterministic_actions, obs_normalizer_for
 from auv_envs.core.validation import check_choice, check_range, coerce_fields
 
 __all__ = [
@@ -238,7 +238,7 @@ class LearnedGatePolicy(EventTriggerPolicy):
     def _decide(self, features: np.ndarray) -> np.ndarray:
         if self.obs_normalizer is not None:
             features = self.obs_normalizer.normalize_obs(features)
-        act, _ = self.model.predict(features.astype(np.float32), deterministic=True)
+        act = deterministic_actions(self.model, features.astype(np.float32))
         return np.asarray(act).reshape(-1) == 1
 
     def reset(self, seed: int | None = None, envs=None) -> None:

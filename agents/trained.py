@@ -57,6 +57,7 @@ import numpy as np
 
 from agents.learned_common import (
     _task_of,
+    deterministic_actions,
     load_obs_normalizer,
     obs_normalizer_for,
     obs_stats_path,
@@ -66,6 +67,7 @@ from auv_envs.yaml_io import safe_load
 __all__ = [
     "PRETRAINED_DIR",
     "TrainedPolicy",
+    "deterministic_actions",
     "load_obs_normalizer",
     "obs_normalizer_for",
     "obs_stats_path",
@@ -438,7 +440,7 @@ class TrainedPolicy:
         flat = obs.reshape(-1, obs.shape[-1])
         if self.obs_normalizer is not None:
             flat = self.obs_normalizer.normalize_obs(flat)
-        act, _ = self.model.predict(flat, deterministic=True)
+        act = deterministic_actions(self.model, flat)
         act = np.clip(np.asarray(act, dtype=np.float64), -1.0, 1.0)
         return act.reshape(lead + act.shape[-1:])
 
