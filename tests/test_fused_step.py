@@ -53,6 +53,26 @@ CASES = [
     # long steps: several substeps and swept safety checks over them, on a sloping seabed
     ("formation", {"dt_s": 2.0, "seabed": "rolling", "terminate_on_collision": True}),
     ("single", {"dt_s": 0.5, "vehicle_model": "dynamic", "seabed": "rolling"}),
+    # a leader failure, both modes: the stopped leader held in place, the silent one flying
+    # on mute; after the timeout the takeover rule hands the lead to follower 1 (then the
+    # formation, coverage and episode end are measured about it)
+    ("formation", {"leader_failure_time": 1.0, "leader_timeout_s": 2.0}),
+    (
+        "formation",
+        {"leader_failure_time": 0.5, "leader_failure_mode": "silent", "leader_timeout_s": 2.0},
+    ),
+    (
+        "formation",
+        {
+            "leader_failure_time": 1.5,
+            "leader_timeout_s": 2.5,
+            "n_followers": 4,
+            "dt_s": 0.5,
+            "vehicle_model": "dynamic",
+            "transmit_gate": True,
+            "channel": {"loss_model": "bernoulli", "loss_probability": 0.2},
+        },
+    ),  # fmt: skip
     # the leader's mission speed profile is drawn at reset from the env's stream (the step
     # does not read it): loss draws after it, and auto-resets, stay alike on both paths
     (
@@ -63,6 +83,19 @@ CASES = [
         },
     ),
 ]
+
+
+#: the channel's arrays compared after the runs (every counter and the in-flight packets)
+CHANNEL_STATE = (
+    "tokens", "bits_sent", "dropped_budget", "dropped_busy", "dropped_schedule", "tx_start_s",
+    "tx_end_s", "sent_count", "dropped_budget_count", "dropped_busy_count",
+    "dropped_schedule_count", "bits_sent_total", "pending_value", "pending_tx_time_s",
+    "pending_arrival_s", "last_value", "last_rx_time_s", "last_tx_time_s", "delivered",
+    "delivered_count", "lost_count", "overwritten_count", "collided_count",
+    "half_duplex_lost_count", "blackout_lost_count", "ge_state", "inflight_value",
+    "inflight_tx_time_s", "inflight_rx_start_s", "inflight_rx_end_s", "inflight_occupied",
+    "inflight_decodable",
+)  # fmt: skip
 
 
 def _make(kind: str, n_envs: int, fused: bool, **kw):
@@ -112,6 +145,9 @@ def test_fused_step_equals_stage_by_stage(kind, kw) -> None:
     ref, rt = _run(kind, 5, 160, False, **kw)
     assert isinstance(ft._fused, FusedStep) and rt._fused is None
     assert sum(bool(s[2].any() or s[3].any()) for s in ref) > 0, "no episode ended"
+    if "leader_failure_time" in kw:  # the failure and the takeover happened in the runs
+        assert any(s[4]["failed"][:, 0].any() for s in ref)
+        assert any((~s[4]["is_leader"][:, 0]).any() for s in ref), "no takeover"
     for k, (x, y) in enumerate(zip(fused, ref, strict=True)):
         for i, (u, w) in enumerate(zip(x, y, strict=True)):
             assert_same(u, w, f"step {k} item {i}")
@@ -122,15 +158,45 @@ def test_fused_step_equals_stage_by_stage(kind, kw) -> None:
     np.testing.assert_array_equal(sf.rng.counters, sr.rng.counters)
     np.testing.assert_array_equal(ft.coverage._seen, rt.coverage._seen)
     np.testing.assert_array_equal(ft.state(), rt.state())
+    np.testing.assert_array_equal(ft.leader, rt.leader)
     if sf.channel is not None:
-        for name in ("tokens", "last_value", "last_rx_time_s", "pending_arrival_s",
-                     "sent_count", "lost_count", "bits_sent_total"):  # fmt: skip
+        for name in CHANNEL_STATE:
             np.testing.assert_array_equal(
                 getattr(sf.channel, name), getattr(sr.channel, name), err_msg=name
             )
 
 
-def test_fused_step_threaded_equals_serial(monkeypatch) -> None:
+#: configurations also checked against the NumPy backend (the reference) over whole episodes
+NUMPY_CASES = [
+    {},
+    {"leader_failure_time": 1.0, "leader_timeout_s": 2.0},
+    {"leader_failure_time": 0.5, "leader_failure_mode": "silent", "leader_timeout_s": 2.0},
+]
+
+
+@pytest.mark.parametrize("kw", NUMPY_CASES)
+def test_fused_step_equals_numpy_backend(kw) -> None:
+    """The fused step gives the NumPy backend's episodes bit for bit (observations, rewards,
+    ends, infos, and the state and channel left behind)."""
+    fused, ft = _run("formation", 3, 120, True, **kw)
+    ref, rt = _run("formation", 3, 120, False, backend="numpy", **kw)
+    assert isinstance(ft._fused, FusedStep) and rt.sim.backend == "numpy"
+    for k, (x, y) in enumerate(zip(fused, ref, strict=True)):
+        for i, (u, w) in enumerate(zip(x, y, strict=True)):
+            assert_same(u, w, f"step {k} item {i}")
+    np.testing.assert_array_equal(ft.sim.state, rt.sim.state)
+    np.testing.assert_array_equal(ft.sim.rng.counters, rt.sim.rng.counters)
+    np.testing.assert_array_equal(ft.leader, rt.leader)
+    for name in CHANNEL_STATE:
+        np.testing.assert_array_equal(
+            getattr(ft.sim.channel, name), getattr(rt.sim.channel, name), err_msg=name
+        )
+
+
+@pytest.mark.parametrize(
+    "kw", [{}, {"leader_failure_time": 1.0, "leader_timeout_s": 2.0}], ids=["default", "failure"]
+)
+def test_fused_step_threaded_equals_serial(monkeypatch, kw) -> None:
     """Above the batch threshold the fused step runs its stages' prange twins: the same."""
     import auv_envs.core.kernels as ck
     import auv_envs.tasks.coverage as cov
@@ -140,7 +206,7 @@ def test_fused_step_threaded_equals_serial(monkeypatch) -> None:
         for module in (ck, tk, cov, fz):
             monkeypatch.setattr(module.ck if module is fz else module, "PARALLEL_THRESHOLD",
                                 threshold)  # fmt: skip
-        out, task = _run("formation", 6, 60, True)
+        out, task = _run("formation", 6, 60, True, **kw)
         assert task._fused.parallel == (threshold == 1)
         return out
 
@@ -153,7 +219,6 @@ def test_fused_step_threaded_equals_serial(monkeypatch) -> None:
     ("kw", "reason"),
     [
         ({"backend": "numpy"}, "NumPy"),
-        ({"leader_failure_time": 3.0}, "leader failure"),
         ({"channel": {"bit_rate_bps": 80.0, "frame_bits": 64}}, "airtime"),
     ],
 )

@@ -269,6 +269,7 @@ class BaseTask:
         fused = self._fused_step()
         if fused is not None:  # one compiled call (auv_envs.tasks.fused), the same values
             a, command = fused.prepare_actions(actions)
+            command = fused.apply_faults(command)  # before the transmit decision reads them
             transmit, message = self._transmit(a)
             obs, rewards, terminated, truncated, infos = fused.step(a, command, transmit, message)
         else:

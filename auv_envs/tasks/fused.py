@@ -9,6 +9,10 @@
    of each substep in ``Simulator.track`` (for the swept safety checks of stage 7);
 2. the acoustic channel's step (token buckets, propagation delay, losses, delivery:
    ``auv_envs.core.channel_kernel._channel_kernel_impl``);
+   then a leader failure's part (:func:`leader_failure`, ``FormationTask._after_sim``'s): a
+   stopped failed leader held at its pose of the failure (velocities zero, its swept track
+   there), and the takeover rule handing the lead to the lowest-numbered vehicle that has not
+   failed once the timeout has passed;
 3. the observables of the new state (Frenet errors, ``kernels.observe_serial``);
 4. the observations' own and shared parts (:mod:`auv_envs.tasks.kernels`);
 5. the formation errors about each env's leading vehicle;
@@ -23,17 +27,17 @@ bit). Batches of at least ``PARALLEL_THRESHOLD`` vehicles take :func:`threaded_s
 same stages with the ``prange`` twins (envs spread over the Numba threads), called in sequence
 from Python (there the calls cost nothing beside the work; a cached kernel that calls ``prange``
 kernels crashes when Numba loads it from its cache, numba issue 8578). What stays in Python per
-step is only what needs NumPy's or the caller's objects: the action check (one small kernel), the
-transmit decision, the channel's random draws and message quantisation
-(``AcousticChannel.kernel_inputs``: they come before the physics and do not depend on it), the
-ocean current's update (after, as in ``Simulator.step``), the weighted sum of the reward terms
-(the reference's ``stacked @ weights``), the fine observation features when configured, and the
-infos dict of views into the kernel's output arrays. ``tests/test_fused_step.py`` checks that
+step is only what needs NumPy's or the caller's objects: the action check (one small kernel), a
+leader failure's start and its zeroed command (``_before_sim``), the transmit decision, the
+channel's random draws and message quantisation (``AcousticChannel.kernel_inputs``: they come
+before the physics and do not depend on it), the ocean current's update (after, as in
+``Simulator.step``), the weighted sum of the reward terms (the reference's ``stacked @
+weights``), the fine observation features when configured, and the infos dict of views into the
+kernel's output arrays. ``tests/test_fused_step.py`` checks that
 fused and unfused steps agree bit for bit over whole episodes of every supported configuration.
 
 Not fused (the task falls back to its stage-by-stage step, with the same results): the NumPy
-backend, the channel's airtime mode, and a leader failure (its hooks act between the physics and
-the observations).
+backend and the channel's airtime mode.
 """
 
 from __future__ import annotations
@@ -60,7 +64,36 @@ if tk.HAVE_NUMBA:
     import numba
 
     @numba.njit(cache=True, nogil=True)
-    def fused_step(dyn, chan, obsv, own, shared, form, cov, terms, done):
+    def leader_failure(state, track, leader, failed, fail):
+        """The leader failure's part of the step, after the physics and the channel
+        (``FormationTask._after_sim``): a stopped failed leader (``failed[e, 0]``) put back at
+        its pose of the failure, velocities zero, its virtual target kept, and its swept track
+        held there; then the takeover rule: once ``t_new >= failed_at + timeout`` and the
+        leading vehicle has failed, the lowest-numbered vehicle that has not failed leads
+        (vehicle 0 when all have). ``fail``: ``(on, stop, t_new, failed_at, timeout,
+        frozen)``."""
+        on, stop, t_new, failed_at, timeout, frozen = fail
+        if not on:
+            return
+        for e in range(state.shape[0]):
+            if stop and failed[e, 0]:
+                for k in range(state.shape[2]):
+                    if k == 8:  # the virtual target's arc length moves on
+                        continue
+                    state[e, 0, k] = 0.0 if 4 <= k <= 7 else frozen[e, k]  # U, V, R, W zero
+                for j in range(track.shape[2]):
+                    for k in range(3):
+                        track[e, 0, j, k] = frozen[e, k]
+            if t_new[e] >= failed_at[e] + timeout - 1e-9 and failed[e, leader[e]]:
+                first = 0
+                for v in range(state.shape[1]):
+                    if not failed[e, v]:
+                        first = v
+                        break
+                leader[e] = first
+
+    @numba.njit(cache=True, nogil=True)
+    def fused_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done):
         """The batch's step (module docstring) by the serial kernels; every output is written
         in place. (It calls no ``prange`` kernel: a cached function that does crashes when
         loaded from Numba's cache, numba issue 8578; the threaded step is
@@ -87,6 +120,9 @@ if tk.HAVE_NUMBA:
                             dropped, sent_count, dropped_count, bits_total, pv, ptx, parr, lv,
                             lrx, ltx, delivered, dcount, lost, overwritten, ge_state,
                             dark_lost)  # fmt: skip
+        # 2b. the leader failure (a stopped leader held in place, the takeover rule)
+        leader, failed = form[13], form[14]
+        leader_failure(state, track, leader, failed, fail)
         # 3. observables
         lat, psi_start, pipe_idx, k1, ob = obsv
         ck.observe_serial(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp,
@@ -155,10 +191,10 @@ if tk.HAVE_NUMBA:
             truncated[e] = step_count[e] >= max_steps[e]
 
 else:  # pragma: no cover - exercised on machines without numba
-    fused_step = None
+    fused_step = leader_failure = None
 
 
-def threaded_step(dyn, chan, obsv, own, shared, form, cov, terms, done) -> None:
+def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) -> None:
     """:func:`fused_step` for batches of at least ``PARALLEL_THRESHOLD`` vehicles: the same
     stages in the same order with the ``prange`` kernels (envs over the Numba threads), called
     from here (at that size the calls cost nothing beside the work), the glue in NumPy (the
@@ -175,6 +211,7 @@ def threaded_step(dyn, chan, obsv, own, shared, form, cov, terms, done) -> None:
                      lengths, nsub, track)  # fmt: skip
     if has_ch:
         _channel_kernel(chan[3], dt, sent_from, *chan[4:])
+    leader_failure(state, track, form[13], form[14], fail)
     lat, psi_start, pipe_idx, k1, ob = obsv
     ck.observe_parallel(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp, lengths,
                         ob)  # fmt: skip
@@ -226,12 +263,12 @@ def _drop_stale_cache() -> None:
     the stamp of the callees' files is kept beside the cache."""
     import os
 
-    from auv_envs.core import channel
+    from auv_envs.core import channel, channel_kernel
     from auv_envs.tasks import coverage, observations
 
     try:
-        files = (ck.__file__, tk.__file__, channel.__file__, coverage.__file__,
-                 observations.__file__, __file__)  # fmt: skip
+        files = (ck.__file__, tk.__file__, channel.__file__, channel_kernel.__file__,
+                 coverage.__file__, observations.__file__, __file__)  # fmt: skip
         stamp = repr([(os.stat(f).st_mtime_ns, os.stat(f).st_size) for f in files])
         cache = fused_step._cache
         path = os.path.join(cache.cache_path, "fused_step.callees")
@@ -261,8 +298,6 @@ def fused_unsupported_reason(task) -> str | None:
         return "the NumPy backend"
     if sim.channel is not None and (sim.channel.airtime_mode or not sim.channel.use_kernel):
         return "the channel's airtime mode (NumPy path)"
-    if getattr(task, "_fail_time", None) is not None:
-        return "a leader failure (hooks between the physics and the observations)"
     return None
 
 
@@ -301,6 +336,9 @@ class FusedStep:
         self._leader0 = np.zeros(E, dtype=np.intp)
         self._no_failed = np.zeros((E, V), dtype=bool)
         self._sigma_lead = np.zeros(E)
+        self._has_fail = getattr(task, "_fail_time", None) is not None
+        D = task.sim.state.shape[-1]
+        self._no_fail = (False, False, np.zeros(E), np.zeros(E), 0.0, np.zeros((E, D)))
         lay = task.layout
         p = lay._paths
         self._own_static = (p.table, p.lengths, p.ds, p.n_samples, p.kmax, lay.preview_m,
@@ -346,6 +384,23 @@ class FusedStep:
         if bad >= 0:
             check_actions(actions, task._action_shape, task.agent_names)  # raises
         return out, command
+
+    def apply_faults(self, command: np.ndarray) -> np.ndarray:
+        """The physical command actually applied: the task's fault hook (``_before_sim``: a
+        stopped failed leader's command zeroed) on :meth:`prepare_actions`' saturated command,
+        saturated again where the hook changed it (as ``Simulator.step`` saturates the
+        hook's output on the stage-by-stage path)."""
+        out = self.task._before_sim(command)
+        if out is not command:
+            out = np.minimum(np.maximum(out, self._limits[0]), self._limits[1])
+        return out
+
+    def _fail_args(self, t_new):
+        task = self.task
+        if not self._has_fail:
+            return self._no_fail
+        return (True, bool(task._fail_stop), t_new, task._failed_at, float(task._timeout),
+                task._frozen)  # fmt: skip
 
     def _channel_args(self, tx, values):
         sim = self.task.sim
@@ -429,9 +484,10 @@ class FusedStep:
         truncated = np.empty(E, dtype=bool)
         end = np.empty(E, dtype=bool)
         done = (step_count, max_steps) + flags + (terminated, truncated, end)
+        fail = self._fail_args(t_new)
         run = threaded_step if self.parallel else fused_step
         try:
-            run(dyn, chan, obsv, own, shared, form, cov, terms, done)
+            run(dyn, chan, fail, obsv, own, shared, form, cov, terms, done)
         except BaseException:
             if counters is not None:
                 sim.rng.counters[...] = counters
