@@ -343,6 +343,57 @@ def test_unknown_names_list_accepted_ones() -> None:
         ),
         ChannelConfig(loss_model="snr", blackout_start_s=3.05, blackout_end_s=20.0),
         ChannelConfig(blackout_start_s=1.0, blackout_end_s=2.0, propagation_delay=False),
+        # airtime mode: one transmitter, half duplex, collisions, the in-flight queue (ranges
+        # of km: up to ~4 packets in flight per link, the oldest evicted), TDMA, timestamps
+        ChannelConfig(preamble_s=0.25, bandwidth_bps=400.0),
+        ChannelConfig(preamble_s=0.3, half_duplex=True, collisions=True, bandwidth_bps=400.0),
+        ChannelConfig(
+            bit_rate_bps=200.0,
+            frame_bits=64,
+            half_duplex=True,
+            collisions=True,
+            loss_model="snr",
+            source_level_db=170.0,
+            bandwidth_bps=400.0,
+        ),
+        ChannelConfig(
+            preamble_s=0.2,
+            collisions=True,
+            timestamped=True,
+            loss_model="bernoulli",
+            loss_probability=0.2,
+            bandwidth_bps=600.0,
+            propagation_delay=False,
+        ),
+        ChannelConfig(
+            preamble_s=0.15,
+            half_duplex=True,
+            collisions=True,
+            tdma_slot_s=0.5,
+            tdma_guard_s=0.2,
+            bandwidth_bps=400.0,
+        ),
+        ChannelConfig(
+            preamble_s=0.4,
+            half_duplex=True,
+            collisions=True,
+            loss_model="gilbert_elliott",
+            ge_p_good_to_bad=0.3,
+            ge_p_bad_to_good=0.2,
+            ge_loss_good=0.1,
+            ge_loss_bad=0.9,
+            blackout_start_s=4.0,
+            blackout_end_s=9.0,
+            bandwidth_bps=300.0,
+        ),
+        ChannelConfig(
+            preamble_s=0.2,
+            quantization="uniform",
+            message_bits=12,
+            value_max=600.0,
+            collisions=True,
+            bandwidth_bps=100.0,
+        ),
     ],
 )
 def test_compiled_step_equals_numpy_step(cfg: ChannelConfig) -> None:
@@ -357,16 +408,27 @@ def test_compiled_step_equals_numpy_step(cfg: ChannelConfig) -> None:
              "last_value", "last_rx_time_s", "last_tx_time_s", "delivered", "delivered_count",
              "lost_count", "overwritten_count", "dropped_schedule_count", "dropped_busy_count",
              "collided_count", "half_duplex_lost_count", "blackout_lost_count",
-             "ge_state"]  # fmt: skip
+             "ge_state", "dropped_busy", "dropped_schedule", "tx_start_s", "tx_end_s",
+             "inflight_value", "inflight_tx_time_s", "inflight_rx_start_s", "inflight_rx_end_s",
+             "inflight_occupied", "inflight_decodable"]  # fmt: skip
     for k in range(300):
         pos = r.uniform(-1500.0, 1500.0, (E, V, 3))  # ranges up to km: delays span steps
         tx, val = r.random((E, V)) < 0.5, r.uniform(0.0, 500.0, (E, V))
         t = np.full(E, k * 0.1)
         ref.step(t, 0.1, pos, tx, val, r_ref)
         fast.step(t, 0.1, pos, tx, val, r_fast)
+        if k % 37 == 0:  # every step alike, not only the end
+            for n in names:
+                np.testing.assert_array_equal(getattr(ref, n), getattr(fast, n), err_msg=n)
     for n in names:
         np.testing.assert_array_equal(getattr(ref, n), getattr(fast, n), err_msg=n)
     assert ref.delivered_count.sum() > 0
+    if ref.airtime_mode:  # the airtime machine was exercised
+        assert ref.dropped_busy_count.sum() > 0
+        if cfg.collisions:
+            assert ref.collided_count.sum() > 0
+        if cfg.half_duplex:
+            assert ref.half_duplex_lost_count.sum() > 0
 
 
 def test_defaults_keep_the_instantaneous_compiled_model() -> None:

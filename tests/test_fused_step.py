@@ -73,6 +73,36 @@ CASES = [
             "channel": {"loss_model": "bernoulli", "loss_probability": 0.2},
         },
     ),  # fmt: skip
+    # the modem presets' airtime mode (one transmitter, half duplex, collisions, SNR loss),
+    # with every vehicle transmitting (gates), TDMA slots and timestamps
+    ("formation", {"channel": "micromodem", "max_cycles": 120}),
+    ("formation", {"channel": "nanomodem", "transmit_gate": True}),
+    (
+        "formation",
+        {
+            "channel": {"preset": "micromodem", "timestamped": True},
+            "transmit_gate": True,
+            "n_followers": 3,
+            "max_cycles": 120,
+        },
+    ),  # fmt: skip
+    (
+        "formation",
+        {
+            "channel": {
+                "preset": "nanomodem",
+                "tdma_slot_s": 1.5,
+                "tdma_guard_s": 0.2,
+                "timestamped": True,
+            },
+            "transmit_gate": True,
+            "leader_failure_time": 1.0,
+        },
+    ),  # fmt: skip
+    (
+        "formation",
+        {"channel": {"preset": "nanomodem", "loss_model": "gilbert_elliott"}, "dt_s": 0.5},
+    ),
     # the leader's mission speed profile is drawn at reset from the env's stream (the step
     # does not read it): loss draws after it, and auto-resets, stay alike on both paths
     (
@@ -113,6 +143,8 @@ def _make(kind: str, n_envs: int, fused: bool, **kw):
             num_envs=n_envs,
         )
     task.use_fused_step = fused
+    if kw.get("backend") == "numpy" and task.sim.channel is not None:
+        task.sim.channel.use_kernel = False  # the reference channel too
     return task
 
 
@@ -145,8 +177,9 @@ def test_fused_step_equals_stage_by_stage(kind, kw) -> None:
     ref, rt = _run(kind, 5, 160, False, **kw)
     assert isinstance(ft._fused, FusedStep) and rt._fused is None
     assert sum(bool(s[2].any() or s[3].any()) for s in ref) > 0, "no episode ended"
-    if "leader_failure_time" in kw:  # the failure and the takeover happened in the runs
+    if "leader_failure_time" in kw:  # the failure (and a short timeout's takeover) happened
         assert any(s[4]["failed"][:, 0].any() for s in ref)
+    if "leader_timeout_s" in kw:
         assert any((~s[4]["is_leader"][:, 0]).any() for s in ref), "no takeover"
     for k, (x, y) in enumerate(zip(fused, ref, strict=True)):
         for i, (u, w) in enumerate(zip(x, y, strict=True)):
@@ -159,6 +192,8 @@ def test_fused_step_equals_stage_by_stage(kind, kw) -> None:
     np.testing.assert_array_equal(ft.coverage._seen, rt.coverage._seen)
     np.testing.assert_array_equal(ft.state(), rt.state())
     np.testing.assert_array_equal(ft.leader, rt.leader)
+    if sf.channel is not None and sf.channel.airtime_mode:  # the airtime machine ran
+        assert sr.channel.sent_count.sum() > 0
     if sf.channel is not None:
         for name in CHANNEL_STATE:
             np.testing.assert_array_equal(
@@ -171,6 +206,17 @@ NUMPY_CASES = [
     {},
     {"leader_failure_time": 1.0, "leader_timeout_s": 2.0},
     {"leader_failure_time": 0.5, "leader_failure_mode": "silent", "leader_timeout_s": 2.0},
+    {"channel": "micromodem", "transmit_gate": True},
+    {"channel": "nanomodem", "transmit_gate": True},
+    {
+        "channel": {
+            "preset": "nanomodem",
+            "tdma_slot_s": 1.5,
+            "tdma_guard_s": 0.2,
+            "timestamped": True,
+        },
+        "transmit_gate": True,
+    },  # fmt: skip
 ]
 
 
@@ -194,7 +240,13 @@ def test_fused_step_equals_numpy_backend(kw) -> None:
 
 
 @pytest.mark.parametrize(
-    "kw", [{}, {"leader_failure_time": 1.0, "leader_timeout_s": 2.0}], ids=["default", "failure"]
+    "kw",
+    [
+        {},
+        {"leader_failure_time": 1.0, "leader_timeout_s": 2.0},
+        {"channel": "nanomodem", "transmit_gate": True},
+    ],
+    ids=["default", "failure", "airtime"],
 )
 def test_fused_step_threaded_equals_serial(monkeypatch, kw) -> None:
     """Above the batch threshold the fused step runs its stages' prange twins: the same."""
@@ -219,7 +271,6 @@ def test_fused_step_threaded_equals_serial(monkeypatch, kw) -> None:
     ("kw", "reason"),
     [
         ({"backend": "numpy"}, "NumPy"),
-        ({"channel": {"bit_rate_bps": 80.0, "frame_bits": 64}}, "airtime"),
     ],
 )
 def test_unsupported_configurations_fall_back(kw, reason) -> None:

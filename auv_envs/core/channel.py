@@ -85,8 +85,8 @@ its end ``t + A + d_r`` (``last_rx_time_s``). With ``A > 0`` ("airtime mode"):
 * In flight, each link holds up to ``INFLIGHT_DEPTH`` packets (``inflight_*`` arrays, ``(E, S,
   R, K)``), enough unless the range delay exceeds about three airtimes; beyond that the oldest
   is dropped (``overwritten_count``). The single-slot ``pending_*`` arrays stay empty.
-* Airtime mode runs on the NumPy path only (``use_kernel`` is ignored); configs without airtime
-  keep the compiled step.
+* Airtime mode has its compiled step too (``channel_kernel._airtime_kernel``, bit for bit the
+  NumPy path; ``use_kernel = False`` takes the NumPy path).
 
 **TDMA** (``tdma_slot_s``, any mode): time is cut into slots of ``tdma_slot_s``; vehicle ``i``
 may start a packet at step time ``t`` only if ``floor(t / slot) mod n_vehicles == i`` and the
@@ -127,7 +127,7 @@ from auv_envs.core.channel_config import (
     QUANTIZATIONS,
     ChannelConfig,
 )
-from auv_envs.core.channel_kernel import _NO_DRAWS, _channel_kernel
+from auv_envs.core.channel_kernel import _NO_DRAWS, _airtime_kernel, _channel_kernel
 from auv_envs.core.channel_links import (
     link_ranges,
     noise_level_db,
@@ -213,7 +213,7 @@ class AcousticChannel:
         self.num_envs = int(num_envs)
         self.n_vehicles = int(n_vehicles)
         self.no_message_value = float(no_message_value)
-        #: airtime mode (packets occupy the medium; NumPy path only)
+        #: airtime mode (packets occupy the medium)
         self.airtime_mode = config.airtime_s > 0.0
         e, v, k = self.num_envs, self.n_vehicles, INFLIGHT_DEPTH
         self._offdiag = ~np.eye(v, dtype=bool)[None]  # (1, S, R)
@@ -314,6 +314,9 @@ class AcousticChannel:
         t = np.broadcast_to(np.asarray(t_s, dtype=np.float64), (self.num_envs,))
         if self.config.tdma_slot_s is not None:
             transmit = self._schedule(t, np.asarray(transmit, dtype=bool))
+        if self.airtime_mode and _airtime_kernel is not None and self.use_kernel:
+            self._step_kernel(t, dt_s, positions, transmit, values, rng)
+            return
         if self.airtime_mode:
             self._step_airtime(t, dt_s, positions, np.asarray(transmit, dtype=bool), values, rng)
             return
@@ -434,7 +437,7 @@ class AcousticChannel:
         self.delivered |= due
         self.delivered_count += due
 
-    # -- airtime mode (NumPy only) -------------------------------------------------------------
+    # -- airtime mode (the NumPy reference of channel_kernel._airtime_kernel) -------------------
 
     def _step_airtime(self, t, dt_s, positions, transmit, values, rng) -> None:
         """One step with packets that occupy the medium (see "Packet timing")."""
@@ -598,10 +601,33 @@ class AcousticChannel:
                 self.lost_count, self.overwritten_count, self.ge_state,
                 self.blackout_lost_count)  # fmt: skip
 
+    def airtime_state(self) -> tuple:
+        """The airtime kernel's last argument (``_airtime_kernel``): ``(airtime_mode, params,
+        *arrays)`` with params ``[airtime_s, _TIME_EPS_S, half_duplex, collisions,
+        source_level_db, noise level (dB)]`` and the airtime arrays it updates in place
+        (dropped_busy, dropped_busy_count, tx_start_s, tx_end_s, collided_count,
+        half_duplex_lost_count and the six ``inflight_*``)."""
+        prm = getattr(self, "_aparams", None)
+        if prm is None:
+            cfg = self.config
+            prm = self._aparams = np.array([
+                cfg.airtime_s, _TIME_EPS_S, float(cfg.half_duplex), float(cfg.collisions),
+                cfg.source_level_db, noise_level_db(cfg.bandwidth_hz),
+            ])  # fmt: skip
+        return (self.airtime_mode, prm, self.dropped_busy, self.dropped_busy_count,
+                self.tx_start_s, self.tx_end_s, self.collided_count, self.half_duplex_lost_count,
+                self.inflight_value, self.inflight_tx_time_s, self.inflight_rx_start_s,
+                self.inflight_rx_end_s, self.inflight_occupied,
+                self.inflight_decodable)  # fmt: skip
+
     def _step_kernel(self, t, dt_s, positions, transmit, values, rng) -> None:
         pos = np.ascontiguousarray(positions, dtype=np.float64)
         inputs = self.kernel_inputs(transmit, values, rng)
-        _channel_kernel(t, float(dt_s), pos, *inputs, *self.kernel_state())
+        if self.airtime_mode:
+            _airtime_kernel(t, float(dt_s), pos, *inputs, *self.kernel_state(),
+                            self.airtime_state())  # fmt: skip
+        else:
+            _channel_kernel(t, float(dt_s), pos, *inputs, *self.kernel_state())
 
     # -- receiver-side helpers ----------------------------------------------------------------
 

@@ -1,6 +1,14 @@
-"""The compiled step of the acoustic channel: the same semantics as
-:meth:`auv_envs.core.channel.AcousticChannel.step`'s NumPy path, in place (Numba; without
-it ``_channel_kernel`` is None and the NumPy path runs). Airtime mode has no compiled step.
+"""The compiled steps of the acoustic channel: the same semantics as
+:meth:`auv_envs.core.channel.AcousticChannel.step`'s NumPy path, bit for bit, in place (Numba;
+without it ``_channel_kernel`` and ``_airtime_kernel`` are None and the NumPy path runs).
+
+``_channel_kernel`` is the instantaneous link (one pending slot per link); ``_airtime_kernel``
+the airtime mode (packets occupy the medium: one transmitter, half duplex, collisions, the
+in-flight queue of ``INFLIGHT_DEPTH`` packets per link). Both take the same arguments (the
+airtime kernel ignores the pending slot) plus, for the airtime kernel, ``air``: the tuple of
+:meth:`AcousticChannel.airtime_state`. The random draws and the quantisation are made by the
+caller before the step (``AcousticChannel.kernel_inputs``), so the random streams stay those of
+the NumPy path; the TDMA schedule too (``AcousticChannel._schedule``).
 """
 
 from __future__ import annotations
@@ -14,7 +22,7 @@ try:
 except ImportError:  # pragma: no cover - numba is optional
     _numba = None
 
-_channel_kernel = None
+_channel_kernel = _airtime_kernel = None
 _NO_DRAWS = np.empty((0, 0, 0, 1))  # the draws of loss model "none"
 if _numba is not None:
 
@@ -108,3 +116,156 @@ if _numba is not None:
             _deliver_env(ei, t_end, pv, ptx, parr, lv, lrx, ltx, delivered, dcount)
 
     _channel_kernel = _channel_kernel_impl
+
+    @_numba.njit(cache=True, nogil=True)
+    def _airtime_kernel_impl(t, dt, pos, tx, decoded, draws, code, prm, tokens, bits_sent,
+                             dropped, sent_count, dropped_count, bits_total, pv, ptx, parr, lv,
+                             lrx, ltx, delivered, dcount, lost, overwritten, ge_state, dark_lost,
+                             air):  # fmt: skip
+        """``AcousticChannel._step_airtime``, env by env in its order: refill, the busy
+        transmitters, the budget, the new packets' air intervals, half duplex on the packets
+        already in flight, the new packets in flight (loss model, blackout, half duplex, the
+        queue), collisions, delivery of the packets ended by ``t + dt``."""
+        (_, aprm, busy_now, busy_count, tx_start, tx_end, collided, hd_lost, iv, itx, irs, ire,
+         iocc, idec) = air  # fmt: skip
+        bw, cap, bits, rtol = prm[0], prm[1], prm[2], prm[3]
+        c_sound, delay_on, p_loss = prm[4], prm[5], prm[6]
+        alpha, thr, width = prm[8], prm[9], prm[10]
+        dark_start, dark_end = prm[16], prm[17]
+        dark_on = dark_end > dark_start
+        airtime, eps, half_duplex, collisions = aprm[0], aprm[1], aprm[2] != 0.0, aprm[3] != 0.0
+        sl, nl = aprm[4], aprm[5]
+        E, V, K = tokens.shape[0], tokens.shape[1], iv.shape[3]
+        for ei in range(E):
+            te = t[ei]
+            # refill, the one transmitter, the budget, the new packets' intervals on the air
+            for s in range(V):
+                tokens[ei, s] = min(tokens[ei, s] + bw * dt, cap)
+                for r in range(V):
+                    delivered[ei, s, r] = False
+                busy = te < tx_end[ei, s] - eps
+                busy_now[ei, s] = tx[ei, s] and busy
+                busy_count[ei, s] += 1 if busy_now[ei, s] else 0
+                want = tx[ei, s] and not busy
+                afford = tokens[ei, s] >= bits * (1.0 - rtol)
+                sent = want and afford
+                if sent:
+                    tokens[ei, s] = max(tokens[ei, s] - bits, 0.0)
+                bits_sent[ei, s] = bits if sent else 0.0
+                dropped[ei, s] = want and not afford
+                sent_count[ei, s] += 1 if sent else 0
+                dropped_count[ei, s] += 1 if dropped[ei, s] else 0
+                bits_total[ei, s] += bits_sent[ei, s]
+                if sent:
+                    tx_start[ei, s] = te
+                    tx_end[ei, s] = te + airtime
+            # half duplex: a receiver that starts a packet loses those in flight overlapping it
+            if half_duplex:
+                for r in range(V):
+                    if bits_sent[ei, r] == 0.0:  # r started no packet now
+                        continue
+                    for s in range(V):
+                        for k in range(K):
+                            if (iocc[ei, s, r, k] and idec[ei, s, r, k]
+                                    and irs[ei, s, r, k] < tx_end[ei, r] - eps
+                                    and ire[ei, s, r, k] > tx_start[ei, r] + eps):  # fmt: skip
+                                hd_lost[ei, s, r] += 1
+                                idec[ei, s, r, k] = False
+            # the new packets in flight on every link that survives the loss model
+            for s in range(V):
+                if bits_sent[ei, s] == 0.0:  # s started no packet now
+                    continue
+                for r in range(V):
+                    if r == s:
+                        continue
+                    dx = pos[ei, s, 0] - pos[ei, r, 0]
+                    dy = pos[ei, s, 1] - pos[ei, r, 1]
+                    dz = pos[ei, s, 2] - pos[ei, r, 2]
+                    rng_m = math.sqrt(dx * dx + dy * dy + dz * dz)
+                    delay = rng_m / c_sound if delay_on != 0.0 else 0.0
+                    rx_start = te + delay
+                    rx_end = rx_start + airtime
+                    ok = True
+                    if code == 3:
+                        ok = _ge_survives(ei, s, r, draws, prm, ge_state)
+                    elif code != 0:
+                        if code == 1:
+                            p_ok = 1.0 - p_loss
+                        else:  # channel_links.snr_db's order of operations
+                            tl = 20.0 * math.log10(max(rng_m, 1.0)) + alpha * rng_m / 1000.0
+                            z = (sl - tl - nl - thr) / width
+                            p_ok = 0.5 * (1.0 + math.tanh(0.5 * z))
+                        ok = draws[ei, s, r, 0] < p_ok
+                    if dark_on and rx_end >= dark_start and rx_end < dark_end:
+                        dark_lost[ei, s, r] += 1
+                        continue
+                    if not ok:
+                        lost[ei, s, r] += 1
+                        continue
+                    decodable = True
+                    if half_duplex and (tx_start[ei, r] < rx_end - eps
+                                        and tx_end[ei, r] > rx_start + eps):  # fmt: skip
+                        hd_lost[ei, s, r] += 1
+                        decodable = False
+                    # the queue: the first free place, else the oldest packet (evicted)
+                    slot = -1
+                    for k in range(K):
+                        if not iocc[ei, s, r, k]:
+                            slot = k
+                            break
+                    if slot < 0:
+                        slot, oldest = 0, np.inf
+                        for k in range(K):
+                            if ire[ei, s, r, k] < oldest:
+                                slot, oldest = k, ire[ei, s, r, k]
+                        if idec[ei, s, r, slot]:
+                            overwritten[ei, s, r] += 1
+                    iv[ei, s, r, slot] = decoded[ei, s]
+                    itx[ei, s, r, slot] = te
+                    irs[ei, s, r, slot] = rx_start
+                    ire[ei, s, r, slot] = rx_end
+                    iocc[ei, s, r, slot] = True
+                    idec[ei, s, r, slot] = decodable
+            # collisions: packets of different senders overlapping at a receiver, all lost
+            if collisions:
+                for r in range(V):
+                    for s in range(V):
+                        for k in range(K):
+                            if not iocc[ei, s, r, k]:
+                                continue
+                            a, b = irs[ei, s, r, k], ire[ei, s, r, k]
+                            hit = False
+                            for s2 in range(V):
+                                if s2 == s:
+                                    continue
+                                for k2 in range(K):
+                                    if (iocc[ei, s2, r, k2] and a < ire[ei, s2, r, k2] - eps
+                                            and irs[ei, s2, r, k2] < b - eps):  # fmt: skip
+                                        hit = True
+                                        break
+                                if hit:
+                                    break
+                            if hit and idec[ei, s, r, k]:
+                                collided[ei, s, r] += 1
+                                idec[ei, s, r, k] = False
+            # delivery: the newest decodable packet ended by t + dt; every ended one freed
+            t_end = te + dt
+            for s in range(V):
+                for r in range(V):
+                    n_ok, best, kb = 0, -np.inf, -1
+                    for k in range(K):
+                        if iocc[ei, s, r, k] and ire[ei, s, r, k] <= t_end:
+                            if idec[ei, s, r, k]:
+                                n_ok += 1
+                                if kb < 0 or ire[ei, s, r, k] > best:
+                                    kb, best = k, ire[ei, s, r, k]
+                            iocc[ei, s, r, k] = False
+                            idec[ei, s, r, k] = False
+                    if n_ok > 0:
+                        lv[ei, s, r] = iv[ei, s, r, kb]
+                        lrx[ei, s, r] = ire[ei, s, r, kb]
+                        ltx[ei, s, r] = itx[ei, s, r, kb]
+                        delivered[ei, s, r] = True
+                        dcount[ei, s, r] += n_ok
+
+    _airtime_kernel = _airtime_kernel_impl

@@ -46,7 +46,7 @@ import numpy as np
 
 from auv_envs.core import kernels as ck
 from auv_envs.core import state as st
-from auv_envs.core.channel import _NO_DRAWS, _channel_kernel
+from auv_envs.core.channel import _NO_DRAWS, _airtime_kernel, _channel_kernel
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import as_float_array, check_actions
 from auv_envs.tasks.coverage import _update_kernel, _update_parallel
@@ -115,11 +115,17 @@ if tk.HAVE_NUMBA:
         if has_ch:
             (_, _, _, t, tx, decoded, draws, lcode, cprm, tokens, bits_sent, dropped, sent_count,
              dropped_count, bits_total, pv, ptx, parr, lv, lrx, ltx, delivered, dcount, lost,
-             overwritten, ge_state, dark_lost) = chan  # fmt: skip
-            _channel_kernel(t, dt, sent_from, tx, decoded, draws, lcode, cprm, tokens, bits_sent,
-                            dropped, sent_count, dropped_count, bits_total, pv, ptx, parr, lv,
-                            lrx, ltx, delivered, dcount, lost, overwritten, ge_state,
-                            dark_lost)  # fmt: skip
+             overwritten, ge_state, dark_lost, air) = chan  # fmt: skip
+            if air[0]:  # airtime mode
+                _airtime_kernel(t, dt, sent_from, tx, decoded, draws, lcode, cprm, tokens,
+                                bits_sent, dropped, sent_count, dropped_count, bits_total, pv,
+                                ptx, parr, lv, lrx, ltx, delivered, dcount, lost, overwritten,
+                                ge_state, dark_lost, air)  # fmt: skip
+            else:
+                _channel_kernel(t, dt, sent_from, tx, decoded, draws, lcode, cprm, tokens,
+                                bits_sent, dropped, sent_count, dropped_count, bits_total, pv,
+                                ptx, parr, lv, lrx, ltx, delivered, dcount, lost, overwritten,
+                                ge_state, dark_lost)  # fmt: skip
         # 2b. the leader failure (a stopped leader held in place, the takeover rule)
         leader, failed = form[13], form[14]
         leader_failure(state, track, leader, failed, fail)
@@ -209,8 +215,10 @@ def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) ->
         sent_from[...] = state[..., 0:3]
     ck.step_parallel(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp,
                      lengths, nsub, track)  # fmt: skip
-    if has_ch:
-        _channel_kernel(chan[3], dt, sent_from, *chan[4:])
+    if has_ch and chan[-1][0]:  # airtime mode
+        _airtime_kernel(chan[3], dt, sent_from, *chan[4:])
+    elif has_ch:
+        _channel_kernel(chan[3], dt, sent_from, *chan[4:-1])
     leader_failure(state, track, form[13], form[14], fail)
     lat, psi_start, pipe_idx, k1, ob = obsv
     ck.observe_parallel(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp, lengths,
@@ -296,8 +304,8 @@ def fused_unsupported_reason(task) -> str | None:
         return "Numba is not installed"
     if sim.backend != "numba" or not task.compiled_rewards or not task.layout._use_kernel:
         return "the NumPy backend"
-    if sim.channel is not None and (sim.channel.airtime_mode or not sim.channel.use_kernel):
-        return "the channel's airtime mode (NumPy path)"
+    if sim.channel is not None and not sim.channel.use_kernel:
+        return "the channel's NumPy path (use_kernel off)"
     return None
 
 
@@ -362,9 +370,11 @@ class FusedStep:
         # no channel: the channel stage is skipped (placeholders, never read)
         z2, zb2, z3 = np.zeros((E, V)), np.zeros((E, V), dtype=bool), np.zeros((E, V, V))
         zi2, zi3, zb3 = np.zeros((E, V), np.int64), np.zeros((E, V, V), np.int64), z3 > 0
+        z4, zb4 = np.zeros((E, V, V, 0)), np.zeros((E, V, V, 0), dtype=bool)
+        no_air = (False, np.zeros(6), zb2, zi2, z2, z2, zi3, zi3, z4, z4, z4, z4, zb4, zb4)
         self._no_channel = (False, self._sent_from, self._s_prev, z2[:, 0], zb2, z2, _NO_DRAWS,
                             0, np.zeros(18), z2, z2, zb2, zi2, zi2, z2, z3, z3, z3, z3, z3, z3,
-                            zb3, zi3, zi3, zi3, zi3.astype(np.int8), zi3)  # fmt: skip
+                            zb3, zi3, zi3, zi3, zi3.astype(np.int8), zi3, no_air)  # fmt: skip
 
     def prepare_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
         """``(a, command)``: the actions checked (:func:`~auv_envs.tasks.actions.check_actions`'s
@@ -411,7 +421,8 @@ class FusedStep:
         if ch.config.tdma_slot_s is not None:
             tx = ch._schedule(t, tx)
         inputs = ch.kernel_inputs(tx, values, sim.rng.view(None))
-        return (True, self._sent_from, self._s_prev, t) + inputs + ch.kernel_state()
+        return (True, self._sent_from, self._s_prev, t) + inputs + ch.kernel_state() + (
+            ch.airtime_state(),)  # fmt: skip
 
     def step(self, a: np.ndarray, command: np.ndarray, tx, message):
         """One step of every env under clipped actions ``a`` and saturated ``command``;
