@@ -6,6 +6,11 @@ environment's random numbers do not depend on which other environments share the
 of N environments reproduces N single environments with the same seeds bit for bit, with no
 Python loop over environments. The object duck-types the two ``numpy.random.Generator`` methods
 the core uses (``random`` and ``standard_normal``) for sizes whose first axis is the batch.
+
+With Numba, a uniform draw for the whole batch (no mask) is one compiled call
+(:func:`_uniform_all`, the same uint64 arithmetic, so the same numbers bit for bit): the
+per-step draws of a lossy channel cost a few microseconds instead of the NumPy temporaries'
+tens.
 """
 
 from __future__ import annotations
@@ -23,6 +28,37 @@ def _mix(z: np.ndarray) -> np.ndarray:
     z = z ^ (z >> np.uint64(27))
     z = z * _M2
     return z ^ (z >> np.uint64(31))
+
+
+try:
+    import numba as _numba
+except ImportError:  # pragma: no cover - numba is optional
+    _numba = None
+
+_uniform_all = None
+if _numba is not None:
+
+    @_numba.njit(cache=True, nogil=True)
+    def _mix_one(z):
+        z = z ^ (z >> np.uint64(30))
+        z = z * np.uint64(0xBF58476D1CE4E5B9)
+        z = z ^ (z >> np.uint64(27))
+        z = z * np.uint64(0x94D049BB133111EB)
+        return z ^ (z >> np.uint64(31))
+
+    @_numba.njit(cache=True, nogil=True)
+    def _uniform_all_impl(keys, counters, out):
+        """:meth:`BatchedRandom.uniform` of every env into ``out`` ``(E, n)``: env ``e``'s
+        element ``j`` from its key, its counter (then advanced by one) and ``j``."""
+        golden = np.uint64(0x9E3779B97F4A7C15)
+        for e in range(out.shape[0]):
+            base = _mix_one(keys[e] ^ _mix_one(counters[e] + golden))
+            counters[e] += np.uint64(1)
+            for j in range(out.shape[1]):
+                bits = _mix_one(base + np.uint64(j) * golden)
+                out[e, j] = np.float64(bits >> np.uint64(11)) * 2.0**-53
+
+    _uniform_all = _uniform_all_impl
 
 
 def seed_to_key(seeds: np.ndarray) -> np.ndarray:
@@ -69,6 +105,11 @@ class BatchedRandom:
 
     def uniform(self, tail: tuple[int, ...] = (), mask: np.ndarray | None = None) -> np.ndarray:
         """Uniform draws in [0, 1), shape ``(n_masked,) + tail``; one draw per masked env."""
+        if mask is None and _uniform_all is not None and self.counters.flags.c_contiguous:
+            shape = (self.num_envs, *tail)
+            out = np.empty(shape)
+            _uniform_all(self.keys, self.counters, out.reshape(self.num_envs, -1))
+            return out
         idx = self._indices(mask)
         return (self._bits(tuple(tail), idx) >> np.uint64(11)).astype(np.float64) * 2.0**-53
 
