@@ -10,6 +10,13 @@ and the cost of observations, rewards and infos included):
   vectorization_mode="vector_entry_point")`` at every N of ``--sizes``;
 * ``formation_vector``: ``auv_envs.vector.formation_vector.FormationVectorEnv(N)`` at every N and
   at N such that the vehicles in all equal ``--total-vehicles`` (default: the largest size);
+* ``options``: ``formation_v0.vector_env(N)`` (N = 1024, or the largest of ``--sizes`` below
+  it) and ``formation_v0.parallel_env()`` in the configurations the learning runs use, side by
+  side with the default: ``channel="micromodem"``, ``"nanomodem"``, ``leader_failure_time=100``
+  and ``channel={"loss_model": "gilbert_elliott"}``; each also with the task's stage-by-stage
+  step forced (``task.use_fused_step = False``) and an airtime channel on its NumPy step
+  (``channel.use_kernel = False``), rows named ``unfused``: the same values by the path the
+  modems and the leader failure took before they were compiled;
 * ``tasks`` (reference): the batched tasks under those adapters (``FormationTask``,
   ``PipelineFollowingTask``) at ``--total-vehicles`` vehicles, no adapter, no auto-reset;
 * peers in the same process (``--no-peers`` to leave them out; "skipped (not installed)" when
@@ -57,7 +64,8 @@ Then the target checks (the issue's): (a) ``parallel_env().step`` >= 6x MPE simp
 continuous) steps/s; (b) the vector envs with ``--total-vehicles`` vehicles in all >= 3x VMAS
 simple_spread with as many agents (agent-steps/s), and within 1.5x of the fused reference; (c)
 memory < 1 GiB; (d) the cost per agent-step of FormationVectorEnv at 33 AUVs per formation
-within 1.5x of that at 3 (``per_agent`` rows); and (e), for information, the speed-up of all
+within 1.5x of that at 3 (``per_agent`` rows); (f) each option row within 1.2x of the
+default's rate on the same env (``options`` rows); and (e), for information, the speed-up of all
 Numba threads over one (``cores`` rows).
 
 Run: ``python -m baselines.throughput [--seconds 2] [--sizes 1,64,1024,8192] [--only a,b]
@@ -85,6 +93,8 @@ from baselines.cli import ArgumentParser, check_out_dir, run_main
 from baselines.throughput_cases import (
     MPE_SPREAD_MODULES,
     N_ACTION_BATCHES,
+    OPTION_CONFIGS,
+    OPTION_ENVS,
     PEER_GROUPS,
     PER_AGENT_FLEETS,
     SINGLE_ID,
@@ -96,6 +106,7 @@ from baselines.throughput_cases import (
     build_fused,
     build_gym_vector,
     build_mpe,
+    build_option,
     build_parallel,
     build_single,
     build_task,
@@ -143,6 +154,8 @@ __all__ = [
     "MPE_SPREAD_MODULES",
     "NOISY_CORES",
     "N_ACTION_BATCHES",
+    "OPTION_CONFIGS",
+    "OPTION_ENVS",
     "PEER_GROUPS",
     "PEER_MODULES",
     "PER_AGENT_FLEETS",
@@ -160,6 +173,7 @@ __all__ = [
     "build_fused",
     "build_gym_vector",
     "build_mpe",
+    "build_option",
     "build_parallel",
     "build_single",
     "build_task",
@@ -202,6 +216,7 @@ GROUPS = (
     "mpe_discrete",
     "gym_vector",
     "formation_vector",
+    "options",
     "tasks",
     "vmas",
     "fused",
@@ -352,6 +367,13 @@ def plan(args: argparse.Namespace) -> tuple[list[tuple], int, int]:
         add("gym_vector", "make_vec PipelineFollowing-v0", n, lambda n=n: build_gym_vector(n))
     for n in dict.fromkeys([*sizes, formation_n]):
         add("formation_vector", "FormationVectorEnv", n, lambda n=n: build_formation_vector(n))
+    n_opt = min(OPTION_ENVS, max(sizes))
+    for env_kind, n, label in (("vector", n_opt, "vector_env"), ("parallel", 1, "parallel_env")):
+        for option in OPTION_CONFIGS:
+            for fused in (True, False):
+                name = f"{label}, {option}{'' if fused else ', unfused'}"
+                add("options", name, n, lambda k=env_kind, n=n, o=option, f=fused:
+                    build_option(k, o, n, f))  # fmt: skip
     add("tasks", "ref: PipelineFollowingTask (layer 3)", total, lambda: build_task("single", total))
     add("tasks", "ref: FormationTask (layer 3)", formation_n,
         lambda: build_task("formation", formation_n))  # fmt: skip

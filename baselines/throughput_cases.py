@@ -142,6 +142,50 @@ def build_formation_vector(n: int) -> Case:
     return _cycling_case(env.step, acts, shape[0] * shape[1], close=getattr(env, "close", None))
 
 
+#: the option rows: the configurations the learning runs use, next to the default (keyword
+#: options of ``formation_v0``)
+OPTION_CONFIGS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "micromodem": {"channel": "micromodem"},
+    "nanomodem": {"channel": "nanomodem"},
+    "leader failure": {"leader_failure_time": 100.0},
+    "gilbert_elliott": {"channel": {"loss_model": "gilbert_elliott"}},
+}
+#: scenarios of the option rows' vector env (fewer when ``--sizes`` stays below)
+OPTION_ENVS = 1024
+
+
+def build_option(env_kind: str, option: str, n: int, fused: bool = True) -> Case:
+    """``formation_v0.vector_env(n, **OPTION_CONFIGS[option])`` (``env_kind`` "vector") or
+    ``formation_v0.parallel_env(...)`` ("parallel"); ``fused=False`` forces the task's
+    stage-by-stage step (``use_fused_step``) and an airtime channel's NumPy step
+    (``use_kernel``): the same values by the path the modems and the leader failure took
+    before they were compiled, to compare the two."""
+    from auv_envs import formation_v0
+
+    kw = OPTION_CONFIGS[option]
+    env = formation_v0.vector_env(n, **kw) if env_kind == "vector" else formation_v0.parallel_env(
+        **kw)  # fmt: skip
+    task = env.task
+    task.use_fused_step = fused
+    task._fused = None  # decided again at the next step
+    note = "fused step"
+    if not fused:
+        note = "stage-by-stage step"
+        ch = task.sim.channel
+        if ch is not None and ch.airtime_mode:
+            ch.use_kernel = False
+            note += ", NumPy airtime channel"
+    if env_kind == "parallel":
+        return _parallel_case(env, f"dict actions; {note}")
+    shape = _formation_action_shape(env, n)
+    space = env.action_space
+    acts = _uniform(np.random.default_rng(0), space.low, space.high, shape, np.float32)
+    _reset(env, 0)
+    return _cycling_case(env.step, acts, shape[0] * shape[1], close=getattr(env, "close", None),
+                         note=note)  # fmt: skip
+
+
 def build_formation_fleet(n: int, vehicles: int) -> Case:
     """FormationVectorEnv of ``n`` scenarios of ``vehicles`` AUVs on the straight pipeline (so
     that any fleet width fits: the default lanes alternate 7 m apart), the per-agent cost rows."""

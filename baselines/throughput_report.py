@@ -5,13 +5,15 @@ reference, memory, the per-agent cost over fleet sizes, the Numba threads' speed
 
 from __future__ import annotations
 
-from baselines.throughput_cases import PER_AGENT_FLEETS
+from baselines.throughput_cases import OPTION_CONFIGS, PER_AGENT_FLEETS
 from baselines.throughput_measure import Row
 
 MEMORY_TARGET_MIB = 1024.0
 #: the issue's targets: (a) parallel_env / MPE, (b) vector env / VMAS, fused / vector env,
 #: (d) per-agent cost at the largest / the smallest fleet
 TARGET_MPE, TARGET_VMAS, TARGET_FUSED, TARGET_PER_AGENT = 6.0, 3.0, 1.5, 1.5
+#: (f) the slowdown of each option row (a modem, a leader failure, bursts) against the default
+TARGET_OPTION = 1.2
 #: rows timed while other processes kept more cores busy than this are marked in the table
 NOISY_CORES = 0.15
 
@@ -159,6 +161,7 @@ def target_checks(rows: list[Row], total: int, formation_n: int, vmas_n: int) ->
     )
     if mem:
         checks[-1]["peak_mib"] = mem.extra["peak_mib"]
+    checks.extend(_option_checks(rows))
     for label in ("make_vec PipelineFollowing-v0", "FormationVectorEnv"):
         one = _find(rows, "cores", name_has=f"{label}, 1 thread")
         many = [r for r in rows if r.group == "cores" and r.status == "ok"
@@ -171,9 +174,35 @@ def target_checks(rows: list[Row], total: int, formation_n: int, vmas_n: int) ->
             checks.append(c)
     if total != 8192:
         for c in checks[1:]:
-            if "(c)" in c["label"]:
+            if "(c)" in c["label"] or "(f)" in c["label"]:
                 continue
             c["size_note"] = f"measured at {total} vehicles, the target is stated at 8192"
+    return checks
+
+
+def _option_checks(rows: list[Row]) -> list[dict]:
+    """(f) each option's slowdown against the default on the same env (fused rows; the
+    ``unfused`` rows are for comparison only)."""
+    checks = []
+    for label in ("vector_env", "parallel_env"):
+        base = next((r for r in rows if r.group == "options" and r.status == "ok"
+                     and r.name == f"{label}, default"), None)  # fmt: skip
+        for option in list(OPTION_CONFIGS)[1:]:
+            row = next((r for r in rows if r.group == "options" and r.status == "ok"
+                        and r.name == f"{label}, {option}"), None)  # fmt: skip
+            if base is None and row is None:
+                continue
+            ratio = base.calls_per_s / row.calls_per_s if base and row else None
+            checks.append(
+                _check(
+                    f"(f) {label} {option} / default: slowdown",
+                    ratio,
+                    TARGET_OPTION,
+                    False,
+                    f"needs rows options {label}, default and {option}",
+                    (base, row),
+                )  # fmt: skip
+            )
     return checks
 
 

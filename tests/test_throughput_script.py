@@ -192,3 +192,30 @@ def test_fused_step_is_controller_plus_simulator_step(scenario, parallel):
         sim.step(ref.last_command)  # the same commands: the dynamics must agree bit for bit
     np.testing.assert_array_equal(ref.sim.state, sim.state)
     assert np.abs(sim.observables().y_e).max() < 50.0
+
+
+def test_option_rows_compare_each_option_with_the_default():
+    """The ``options`` rows: every option on both envs, fused and forced stage-by-stage (the
+    same values: one step of each agrees), and check (f) is each option's slowdown against the
+    default on the same env."""
+    from baselines.throughput import OPTION_CONFIGS, build_option, parse_args, plan
+    from baselines.throughput_measure import Row
+    from baselines.throughput_report import TARGET_OPTION, target_checks
+
+    rows, _, _ = plan(parse_args(["--only", "options", "--sizes", "4"]))
+    names = [name for _, name, _, _ in rows]
+    for option in OPTION_CONFIGS:
+        for env in ("vector_env", "parallel_env"):
+            assert f"{env}, {option}" in names and f"{env}, {option}, unfused" in names
+    fused, unfused = build_option("vector", "micromodem", 2), build_option(
+        "vector", "micromodem", 2, fused=False
+    )  # fmt: skip
+    for case in (fused, unfused):
+        case.step(0)
+    assert unfused.note.endswith("NumPy airtime channel") and fused.note == "fused step"
+    timed = [Row("options", "vector_env, default", 4, 12, calls_per_s=100.0),
+             Row("options", "vector_env, micromodem", 4, 12, calls_per_s=50.0)]  # fmt: skip
+    checks = [c for c in target_checks(timed, 8192, 2731, 2731) if "(f)" in c["label"]]
+    assert [c["ratio"] for c in checks] == [2.0, None, None, None]  # the others not timed
+    assert checks[0]["target"] == TARGET_OPTION and checks[0]["result"] == "MISS"
+    assert "micromodem" in checks[0]["label"] and checks[1]["result"].startswith("n/a")

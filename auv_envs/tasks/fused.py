@@ -8,7 +8,9 @@
    the channel's ranges, and every vehicle's position and virtual-target arc length at the start
    of each substep in ``Simulator.track`` (for the swept safety checks of stage 7);
 2. the acoustic channel's step (token buckets, propagation delay, losses, delivery:
-   ``auv_envs.core.channel_kernel._channel_kernel_impl``);
+   ``auv_envs.core.channel_kernel._channel_kernel_impl``; in the airtime mode of the modem
+   presets ``_airtime_kernel_impl``: one transmitter, half duplex, collisions, the in-flight
+   queue, after the TDMA schedule);
    then a leader failure's part (:func:`leader_failure`, ``FormationTask._after_sim``'s): a
    stopped failed leader held at its pose of the failure (velocities zero, its swept track
    there), and the takeover rule handing the lead to the lowest-numbered vehicle that has not
@@ -33,11 +35,13 @@ channel's random draws and message quantisation (``AcousticChannel.kernel_inputs
 before the physics and do not depend on it), the ocean current's update (after, as in
 ``Simulator.step``), the weighted sum of the reward terms (the reference's ``stacked @
 weights``), the fine observation features when configured, and the infos dict of views into the
-kernel's output arrays. ``tests/test_fused_step.py`` checks that
-fused and unfused steps agree bit for bit over whole episodes of every supported configuration.
+kernel's output arrays. ``tests/test_fused_step.py`` checks that fused and unfused steps agree
+bit for bit over whole episodes of every supported configuration (the modem presets with and
+without TDMA and timestamps, both leader-failure modes with their takeovers, bursts), and
+against the NumPy backend.
 
 Not fused (the task falls back to its stage-by-stage step, with the same results): the NumPy
-backend and the channel's airtime mode.
+backend, and a channel whose compiled step is turned off (``use_kernel = False``).
 """
 
 from __future__ import annotations
