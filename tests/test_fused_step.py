@@ -281,6 +281,39 @@ def test_unsupported_configurations_fall_back(kw, reason) -> None:
     assert task._fused is False and np.all(np.isfinite(obs))
 
 
+def test_own_hooks_of_a_subclass_are_kept() -> None:
+    """A task subclass's own ``_after_sim`` (which the kernel cannot run) sends it to the
+    stage-by-stage step; its own ``_before_sim`` runs on the fused path too."""
+
+    class Hooked(FormationTask):
+        def _after_sim(self) -> None:
+            super()._after_sim()
+            self.sim.state[:, :, 7] = 0.0  # heave zeroed after every step
+
+    class Faulty(FormationTask):
+        def _before_sim(self, command):
+            command = command.copy()
+            command[:, 1:] = 0.0  # the followers' commands zeroed
+            return command
+
+    opts = FormationOptions.from_kwargs(position_noise_m=3.0, heading_noise_rad=0.3)
+    hooked = Hooked(opts, num_envs=2)
+    assert "_after_sim" in fused_unsupported_reason(hooked)
+    hooked.reset(seeds=np.arange(2))
+    hooked.step(np.full((2, 3, hooked.act_dim), 0.5))
+    assert hooked._fused is False and np.all(hooked.sim.state[:, :, 7] == 0.0)
+    runs = []
+    for fused in (True, False):
+        task = Faulty(opts, num_envs=2)
+        task.use_fused_step = fused
+        task.reset(seeds=np.arange(2))
+        runs.append(task.step(np.full((2, 3, task.act_dim), 0.5)))
+        assert (task._fused is not None) == fused
+        np.testing.assert_array_equal(task.sim.last_command[:, 1:], 0.0)
+    for u, w in zip(*runs, strict=True):
+        assert_same(u, w)
+
+
 @pytest.mark.parametrize("fused", [True, False])
 def test_bad_actions_raise_the_same_errors(fused) -> None:
     task = _make("formation", 2, fused)

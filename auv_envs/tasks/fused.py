@@ -41,7 +41,8 @@ without TDMA and timestamps, both leader-failure modes with their takeovers, bur
 against the NumPy backend.
 
 Not fused (the task falls back to its stage-by-stage step, with the same results): the NumPy
-backend, and a channel whose compiled step is turned off (``use_kernel = False``).
+backend, a channel whose compiled step is turned off (``use_kernel = False``), and a task
+subclass with its own ``_after_sim`` hook (``_before_sim`` is applied on both paths).
 """
 
 from __future__ import annotations
@@ -310,7 +311,14 @@ def fused_unsupported_reason(task) -> str | None:
         return "the NumPy backend"
     if sim.channel is not None and not sim.channel.use_kernel:
         return "the channel's NumPy path (use_kernel off)"
+    hook = type(task)._after_sim
+    if getattr(hook, "__module__", None) not in _OWN_HOOK_MODULES:  # the kernel does its own
+        return f"a task's own _after_sim hook ({getattr(hook, '__qualname__', hook)!s})"
     return None
+
+
+#: the modules whose ``_after_sim`` hooks the fused step does in the kernel (the leader failure)
+_OWN_HOOK_MODULES = ("auv_envs.tasks.base", "auv_envs.tasks.formation")
 
 
 def _per_env(value, name: str, num_envs: int) -> np.ndarray:
