@@ -53,6 +53,56 @@ CASES = [
     # long steps: several substeps and swept safety checks over them, on a sloping seabed
     ("formation", {"dt_s": 2.0, "seabed": "rolling", "terminate_on_collision": True}),
     ("single", {"dt_s": 0.5, "vehicle_model": "dynamic", "seabed": "rolling"}),
+    # a leader failure, both modes: the stopped leader held in place, the silent one flying
+    # on mute; after the timeout the takeover rule hands the lead to follower 1 (then the
+    # formation, coverage and episode end are measured about it)
+    ("formation", {"leader_failure_time": 1.0, "leader_timeout_s": 2.0}),
+    (
+        "formation",
+        {"leader_failure_time": 0.5, "leader_failure_mode": "silent", "leader_timeout_s": 2.0},
+    ),
+    (
+        "formation",
+        {
+            "leader_failure_time": 1.5,
+            "leader_timeout_s": 2.5,
+            "n_followers": 4,
+            "dt_s": 0.5,
+            "vehicle_model": "dynamic",
+            "transmit_gate": True,
+            "channel": {"loss_model": "bernoulli", "loss_probability": 0.2},
+        },
+    ),  # fmt: skip
+    # the modem presets' airtime mode (one transmitter, half duplex, collisions, SNR loss),
+    # with every vehicle transmitting (gates), TDMA slots and timestamps
+    ("formation", {"channel": "micromodem", "max_cycles": 120}),
+    ("formation", {"channel": "nanomodem", "transmit_gate": True}),
+    (
+        "formation",
+        {
+            "channel": {"preset": "micromodem", "timestamped": True},
+            "transmit_gate": True,
+            "n_followers": 3,
+            "max_cycles": 120,
+        },
+    ),  # fmt: skip
+    (
+        "formation",
+        {
+            "channel": {
+                "preset": "nanomodem",
+                "tdma_slot_s": 1.5,
+                "tdma_guard_s": 0.2,
+                "timestamped": True,
+            },
+            "transmit_gate": True,
+            "leader_failure_time": 1.0,
+        },
+    ),  # fmt: skip
+    (
+        "formation",
+        {"channel": {"preset": "nanomodem", "loss_model": "gilbert_elliott"}, "dt_s": 0.5},
+    ),
     # the leader's mission speed profile is drawn at reset from the env's stream (the step
     # does not read it): loss draws after it, and auto-resets, stay alike on both paths
     (
@@ -63,6 +113,19 @@ CASES = [
         },
     ),
 ]
+
+
+#: the channel's arrays compared after the runs (every counter and the in-flight packets)
+CHANNEL_STATE = (
+    "tokens", "bits_sent", "dropped_budget", "dropped_busy", "dropped_schedule", "tx_start_s",
+    "tx_end_s", "sent_count", "dropped_budget_count", "dropped_busy_count",
+    "dropped_schedule_count", "bits_sent_total", "pending_value", "pending_tx_time_s",
+    "pending_arrival_s", "last_value", "last_rx_time_s", "last_tx_time_s", "delivered",
+    "delivered_count", "lost_count", "overwritten_count", "collided_count",
+    "half_duplex_lost_count", "blackout_lost_count", "ge_state", "inflight_value",
+    "inflight_tx_time_s", "inflight_rx_start_s", "inflight_rx_end_s", "inflight_occupied",
+    "inflight_decodable",
+)  # fmt: skip
 
 
 def _make(kind: str, n_envs: int, fused: bool, **kw):
@@ -80,6 +143,8 @@ def _make(kind: str, n_envs: int, fused: bool, **kw):
             num_envs=n_envs,
         )
     task.use_fused_step = fused
+    if kw.get("backend") == "numpy" and task.sim.channel is not None:
+        task.sim.channel.use_kernel = False  # the reference channel too
     return task
 
 
@@ -112,6 +177,10 @@ def test_fused_step_equals_stage_by_stage(kind, kw) -> None:
     ref, rt = _run(kind, 5, 160, False, **kw)
     assert isinstance(ft._fused, FusedStep) and rt._fused is None
     assert sum(bool(s[2].any() or s[3].any()) for s in ref) > 0, "no episode ended"
+    if "leader_failure_time" in kw:  # the failure (and a short timeout's takeover) happened
+        assert any(s[4]["failed"][:, 0].any() for s in ref)
+    if "leader_timeout_s" in kw:
+        assert any((~s[4]["is_leader"][:, 0]).any() for s in ref), "no takeover"
     for k, (x, y) in enumerate(zip(fused, ref, strict=True)):
         for i, (u, w) in enumerate(zip(x, y, strict=True)):
             assert_same(u, w, f"step {k} item {i}")
@@ -122,15 +191,64 @@ def test_fused_step_equals_stage_by_stage(kind, kw) -> None:
     np.testing.assert_array_equal(sf.rng.counters, sr.rng.counters)
     np.testing.assert_array_equal(ft.coverage._seen, rt.coverage._seen)
     np.testing.assert_array_equal(ft.state(), rt.state())
+    np.testing.assert_array_equal(ft.leader, rt.leader)
+    if sf.channel is not None and sf.channel.airtime_mode:  # the airtime machine ran
+        assert sr.channel.sent_count.sum() > 0
     if sf.channel is not None:
-        for name in ("tokens", "last_value", "last_rx_time_s", "pending_arrival_s",
-                     "sent_count", "lost_count", "bits_sent_total"):  # fmt: skip
+        for name in CHANNEL_STATE:
             np.testing.assert_array_equal(
                 getattr(sf.channel, name), getattr(sr.channel, name), err_msg=name
             )
 
 
-def test_fused_step_threaded_equals_serial(monkeypatch) -> None:
+#: configurations also checked against the NumPy backend (the reference) over whole episodes
+NUMPY_CASES = [
+    {},
+    {"leader_failure_time": 1.0, "leader_timeout_s": 2.0},
+    {"leader_failure_time": 0.5, "leader_failure_mode": "silent", "leader_timeout_s": 2.0},
+    {"channel": "micromodem", "transmit_gate": True},
+    {"channel": "nanomodem", "transmit_gate": True},
+    {
+        "channel": {
+            "preset": "nanomodem",
+            "tdma_slot_s": 1.5,
+            "tdma_guard_s": 0.2,
+            "timestamped": True,
+        },
+        "transmit_gate": True,
+    },  # fmt: skip
+]
+
+
+@pytest.mark.parametrize("kw", NUMPY_CASES)
+def test_fused_step_equals_numpy_backend(kw) -> None:
+    """The fused step gives the NumPy backend's episodes bit for bit (observations, rewards,
+    ends, infos, and the state and channel left behind)."""
+    fused, ft = _run("formation", 3, 120, True, **kw)
+    ref, rt = _run("formation", 3, 120, False, backend="numpy", **kw)
+    assert isinstance(ft._fused, FusedStep) and rt.sim.backend == "numpy"
+    for k, (x, y) in enumerate(zip(fused, ref, strict=True)):
+        for i, (u, w) in enumerate(zip(x, y, strict=True)):
+            assert_same(u, w, f"step {k} item {i}")
+    np.testing.assert_array_equal(ft.sim.state, rt.sim.state)
+    np.testing.assert_array_equal(ft.sim.rng.counters, rt.sim.rng.counters)
+    np.testing.assert_array_equal(ft.leader, rt.leader)
+    for name in CHANNEL_STATE:
+        np.testing.assert_array_equal(
+            getattr(ft.sim.channel, name), getattr(rt.sim.channel, name), err_msg=name
+        )
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {},
+        {"leader_failure_time": 1.0, "leader_timeout_s": 2.0},
+        {"channel": "nanomodem", "transmit_gate": True},
+    ],
+    ids=["default", "failure", "airtime"],
+)
+def test_fused_step_threaded_equals_serial(monkeypatch, kw) -> None:
     """Above the batch threshold the fused step runs its stages' prange twins: the same."""
     import auv_envs.core.kernels as ck
     import auv_envs.tasks.coverage as cov
@@ -140,7 +258,7 @@ def test_fused_step_threaded_equals_serial(monkeypatch) -> None:
         for module in (ck, tk, cov, fz):
             monkeypatch.setattr(module.ck if module is fz else module, "PARALLEL_THRESHOLD",
                                 threshold)  # fmt: skip
-        out, task = _run("formation", 6, 60, True)
+        out, task = _run("formation", 6, 60, True, **kw)
         assert task._fused.parallel == (threshold == 1)
         return out
 
@@ -153,8 +271,6 @@ def test_fused_step_threaded_equals_serial(monkeypatch) -> None:
     ("kw", "reason"),
     [
         ({"backend": "numpy"}, "NumPy"),
-        ({"leader_failure_time": 3.0}, "leader failure"),
-        ({"channel": {"bit_rate_bps": 80.0, "frame_bits": 64}}, "airtime"),
     ],
 )
 def test_unsupported_configurations_fall_back(kw, reason) -> None:
@@ -163,6 +279,39 @@ def test_unsupported_configurations_fall_back(kw, reason) -> None:
     task.reset(seeds=np.arange(2))
     obs, *_ = task.step(np.zeros((2, task.n_agents, task.act_dim)))
     assert task._fused is False and np.all(np.isfinite(obs))
+
+
+def test_own_hooks_of_a_subclass_are_kept() -> None:
+    """A task subclass's own ``_after_sim`` (which the kernel cannot run) sends it to the
+    stage-by-stage step; its own ``_before_sim`` runs on the fused path too."""
+
+    class Hooked(FormationTask):
+        def _after_sim(self) -> None:
+            super()._after_sim()
+            self.sim.state[:, :, 7] = 0.0  # heave zeroed after every step
+
+    class Faulty(FormationTask):
+        def _before_sim(self, command):
+            command = command.copy()
+            command[:, 1:] = 0.0  # the followers' commands zeroed
+            return command
+
+    opts = FormationOptions.from_kwargs(position_noise_m=3.0, heading_noise_rad=0.3)
+    hooked = Hooked(opts, num_envs=2)
+    assert "_after_sim" in fused_unsupported_reason(hooked)
+    hooked.reset(seeds=np.arange(2))
+    hooked.step(np.full((2, 3, hooked.act_dim), 0.5))
+    assert hooked._fused is False and np.all(hooked.sim.state[:, :, 7] == 0.0)
+    runs = []
+    for fused in (True, False):
+        task = Faulty(opts, num_envs=2)
+        task.use_fused_step = fused
+        task.reset(seeds=np.arange(2))
+        runs.append(task.step(np.full((2, 3, task.act_dim), 0.5)))
+        assert (task._fused is not None) == fused
+        np.testing.assert_array_equal(task.sim.last_command[:, 1:], 0.0)
+    for u, w in zip(*runs, strict=True):
+        assert_same(u, w)
 
 
 @pytest.mark.parametrize("fused", [True, False])

@@ -8,7 +8,13 @@
    the channel's ranges, and every vehicle's position and virtual-target arc length at the start
    of each substep in ``Simulator.track`` (for the swept safety checks of stage 7);
 2. the acoustic channel's step (token buckets, propagation delay, losses, delivery:
-   ``auv_envs.core.channel_kernel._channel_kernel_impl``);
+   ``auv_envs.core.channel_kernel._channel_kernel_impl``; in the airtime mode of the modem
+   presets ``_airtime_kernel_impl``: one transmitter, half duplex, collisions, the in-flight
+   queue, after the TDMA schedule);
+   then a leader failure's part (:func:`leader_failure`, ``FormationTask._after_sim``'s): a
+   stopped failed leader held at its pose of the failure (velocities zero, its swept track
+   there), and the takeover rule handing the lead to the lowest-numbered vehicle that has not
+   failed once the timeout has passed;
 3. the observables of the new state (Frenet errors, ``kernels.observe_serial``);
 4. the observations' own and shared parts (:mod:`auv_envs.tasks.kernels`);
 5. the formation errors about each env's leading vehicle;
@@ -23,17 +29,20 @@ bit). Batches of at least ``PARALLEL_THRESHOLD`` vehicles take :func:`threaded_s
 same stages with the ``prange`` twins (envs spread over the Numba threads), called in sequence
 from Python (there the calls cost nothing beside the work; a cached kernel that calls ``prange``
 kernels crashes when Numba loads it from its cache, numba issue 8578). What stays in Python per
-step is only what needs NumPy's or the caller's objects: the action check (one small kernel), the
-transmit decision, the channel's random draws and message quantisation
-(``AcousticChannel.kernel_inputs``: they come before the physics and do not depend on it), the
-ocean current's update (after, as in ``Simulator.step``), the weighted sum of the reward terms
-(the reference's ``stacked @ weights``), the fine observation features when configured, and the
-infos dict of views into the kernel's output arrays. ``tests/test_fused_step.py`` checks that
-fused and unfused steps agree bit for bit over whole episodes of every supported configuration.
+step is only what needs NumPy's or the caller's objects: the action check (one small kernel), a
+leader failure's start and its zeroed command (``_before_sim``), the transmit decision, the
+channel's random draws and message quantisation (``AcousticChannel.kernel_inputs``: they come
+before the physics and do not depend on it), the ocean current's update (after, as in
+``Simulator.step``), the weighted sum of the reward terms (the reference's ``stacked @
+weights``), the fine observation features when configured, and the infos dict of views into the
+kernel's output arrays. ``tests/test_fused_step.py`` checks that fused and unfused steps agree
+bit for bit over whole episodes of every supported configuration (the modem presets with and
+without TDMA and timestamps, both leader-failure modes with their takeovers, bursts), and
+against the NumPy backend.
 
 Not fused (the task falls back to its stage-by-stage step, with the same results): the NumPy
-backend, the channel's airtime mode, and a leader failure (its hooks act between the physics and
-the observations).
+backend, a channel whose compiled step is turned off (``use_kernel = False``), and a task
+subclass with its own ``_after_sim`` hook (``_before_sim`` is applied on both paths).
 """
 
 from __future__ import annotations
@@ -42,7 +51,7 @@ import numpy as np
 
 from auv_envs.core import kernels as ck
 from auv_envs.core import state as st
-from auv_envs.core.channel import _NO_DRAWS, _channel_kernel
+from auv_envs.core.channel import _NO_DRAWS, _airtime_kernel, _channel_kernel
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import as_float_array, check_actions
 from auv_envs.tasks.coverage import _update_kernel, _update_parallel
@@ -60,7 +69,36 @@ if tk.HAVE_NUMBA:
     import numba
 
     @numba.njit(cache=True, nogil=True)
-    def fused_step(dyn, chan, obsv, own, shared, form, cov, terms, done):
+    def leader_failure(state, track, leader, failed, fail):
+        """The leader failure's part of the step, after the physics and the channel
+        (``FormationTask._after_sim``): a stopped failed leader (``failed[e, 0]``) put back at
+        its pose of the failure, velocities zero, its virtual target kept, and its swept track
+        held there; then the takeover rule: once ``t_new >= failed_at + timeout`` and the
+        leading vehicle has failed, the lowest-numbered vehicle that has not failed leads
+        (vehicle 0 when all have). ``fail``: ``(on, stop, t_new, failed_at, timeout,
+        frozen)``."""
+        on, stop, t_new, failed_at, timeout, frozen = fail
+        if not on:
+            return
+        for e in range(state.shape[0]):
+            if stop and failed[e, 0]:
+                for k in range(state.shape[2]):
+                    if k == 8:  # the virtual target's arc length moves on
+                        continue
+                    state[e, 0, k] = 0.0 if 4 <= k <= 7 else frozen[e, k]  # U, V, R, W zero
+                for j in range(track.shape[2]):
+                    for k in range(3):
+                        track[e, 0, j, k] = frozen[e, k]
+            if t_new[e] >= failed_at[e] + timeout - 1e-9 and failed[e, leader[e]]:
+                first = 0
+                for v in range(state.shape[1]):
+                    if not failed[e, v]:
+                        first = v
+                        break
+                leader[e] = first
+
+    @numba.njit(cache=True, nogil=True)
+    def fused_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done):
         """The batch's step (module docstring) by the serial kernels; every output is written
         in place. (It calls no ``prange`` kernel: a cached function that does crashes when
         loaded from Numba's cache, numba issue 8578; the threaded step is
@@ -82,11 +120,20 @@ if tk.HAVE_NUMBA:
         if has_ch:
             (_, _, _, t, tx, decoded, draws, lcode, cprm, tokens, bits_sent, dropped, sent_count,
              dropped_count, bits_total, pv, ptx, parr, lv, lrx, ltx, delivered, dcount, lost,
-             overwritten, ge_state, dark_lost) = chan  # fmt: skip
-            _channel_kernel(t, dt, sent_from, tx, decoded, draws, lcode, cprm, tokens, bits_sent,
-                            dropped, sent_count, dropped_count, bits_total, pv, ptx, parr, lv,
-                            lrx, ltx, delivered, dcount, lost, overwritten, ge_state,
-                            dark_lost)  # fmt: skip
+             overwritten, ge_state, dark_lost, air) = chan  # fmt: skip
+            if air[0]:  # airtime mode
+                _airtime_kernel(t, dt, sent_from, tx, decoded, draws, lcode, cprm, tokens,
+                                bits_sent, dropped, sent_count, dropped_count, bits_total, pv,
+                                ptx, parr, lv, lrx, ltx, delivered, dcount, lost, overwritten,
+                                ge_state, dark_lost, air)  # fmt: skip
+            else:
+                _channel_kernel(t, dt, sent_from, tx, decoded, draws, lcode, cprm, tokens,
+                                bits_sent, dropped, sent_count, dropped_count, bits_total, pv,
+                                ptx, parr, lv, lrx, ltx, delivered, dcount, lost, overwritten,
+                                ge_state, dark_lost)  # fmt: skip
+        # 2b. the leader failure (a stopped leader held in place, the takeover rule)
+        leader, failed = form[13], form[14]
+        leader_failure(state, track, leader, failed, fail)
         # 3. observables
         lat, psi_start, pipe_idx, k1, ob = obsv
         ck.observe_serial(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp,
@@ -155,10 +202,10 @@ if tk.HAVE_NUMBA:
             truncated[e] = step_count[e] >= max_steps[e]
 
 else:  # pragma: no cover - exercised on machines without numba
-    fused_step = None
+    fused_step = leader_failure = None
 
 
-def threaded_step(dyn, chan, obsv, own, shared, form, cov, terms, done) -> None:
+def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) -> None:
     """:func:`fused_step` for batches of at least ``PARALLEL_THRESHOLD`` vehicles: the same
     stages in the same order with the ``prange`` kernels (envs over the Numba threads), called
     from here (at that size the calls cost nothing beside the work), the glue in NumPy (the
@@ -173,8 +220,11 @@ def threaded_step(dyn, chan, obsv, own, shared, form, cov, terms, done) -> None:
         sent_from[...] = state[..., 0:3]
     ck.step_parallel(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp,
                      lengths, nsub, track)  # fmt: skip
-    if has_ch:
-        _channel_kernel(chan[3], dt, sent_from, *chan[4:])
+    if has_ch and chan[-1][0]:  # airtime mode
+        _airtime_kernel(chan[3], dt, sent_from, *chan[4:])
+    elif has_ch:
+        _channel_kernel(chan[3], dt, sent_from, *chan[4:-1])
+    leader_failure(state, track, form[13], form[14], fail)
     lat, psi_start, pipe_idx, k1, ob = obsv
     ck.observe_parallel(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp, lengths,
                         ob)  # fmt: skip
@@ -226,12 +276,12 @@ def _drop_stale_cache() -> None:
     the stamp of the callees' files is kept beside the cache."""
     import os
 
-    from auv_envs.core import channel
+    from auv_envs.core import channel, channel_kernel
     from auv_envs.tasks import coverage, observations
 
     try:
-        files = (ck.__file__, tk.__file__, channel.__file__, coverage.__file__,
-                 observations.__file__, __file__)  # fmt: skip
+        files = (ck.__file__, tk.__file__, channel.__file__, channel_kernel.__file__,
+                 coverage.__file__, observations.__file__, __file__)  # fmt: skip
         stamp = repr([(os.stat(f).st_mtime_ns, os.stat(f).st_size) for f in files])
         cache = fused_step._cache
         path = os.path.join(cache.cache_path, "fused_step.callees")
@@ -259,11 +309,16 @@ def fused_unsupported_reason(task) -> str | None:
         return "Numba is not installed"
     if sim.backend != "numba" or not task.compiled_rewards or not task.layout._use_kernel:
         return "the NumPy backend"
-    if sim.channel is not None and (sim.channel.airtime_mode or not sim.channel.use_kernel):
-        return "the channel's airtime mode (NumPy path)"
-    if getattr(task, "_fail_time", None) is not None:
-        return "a leader failure (hooks between the physics and the observations)"
+    if sim.channel is not None and not sim.channel.use_kernel:
+        return "the channel's NumPy path (use_kernel off)"
+    hook = type(task)._after_sim
+    if getattr(hook, "__module__", None) not in _OWN_HOOK_MODULES:  # the kernel does its own
+        return f"a task's own _after_sim hook ({getattr(hook, '__qualname__', hook)!s})"
     return None
+
+
+#: the modules whose ``_after_sim`` hooks the fused step does in the kernel (the leader failure)
+_OWN_HOOK_MODULES = ("auv_envs.tasks.base", "auv_envs.tasks.formation")
 
 
 def _per_env(value, name: str, num_envs: int) -> np.ndarray:
@@ -301,6 +356,9 @@ class FusedStep:
         self._leader0 = np.zeros(E, dtype=np.intp)
         self._no_failed = np.zeros((E, V), dtype=bool)
         self._sigma_lead = np.zeros(E)
+        self._has_fail = getattr(task, "_fail_time", None) is not None
+        D = task.sim.state.shape[-1]
+        self._no_fail = (False, False, np.zeros(E), np.zeros(E), 0.0, np.zeros((E, D)))
         lay = task.layout
         p = lay._paths
         self._own_static = (p.table, p.lengths, p.ds, p.n_samples, p.kmax, lay.preview_m,
@@ -324,9 +382,11 @@ class FusedStep:
         # no channel: the channel stage is skipped (placeholders, never read)
         z2, zb2, z3 = np.zeros((E, V)), np.zeros((E, V), dtype=bool), np.zeros((E, V, V))
         zi2, zi3, zb3 = np.zeros((E, V), np.int64), np.zeros((E, V, V), np.int64), z3 > 0
+        z4, zb4 = np.zeros((E, V, V, 0)), np.zeros((E, V, V, 0), dtype=bool)
+        no_air = (False, np.zeros(6), zb2, zi2, z2, z2, zi3, zi3, z4, z4, z4, z4, zb4, zb4)
         self._no_channel = (False, self._sent_from, self._s_prev, z2[:, 0], zb2, z2, _NO_DRAWS,
                             0, np.zeros(18), z2, z2, zb2, zi2, zi2, z2, z3, z3, z3, z3, z3, z3,
-                            zb3, zi3, zi3, zi3, zi3.astype(np.int8), zi3)  # fmt: skip
+                            zb3, zi3, zi3, zi3, zi3.astype(np.int8), zi3, no_air)  # fmt: skip
 
     def prepare_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
         """``(a, command)``: the actions checked (:func:`~auv_envs.tasks.actions.check_actions`'s
@@ -347,6 +407,23 @@ class FusedStep:
             check_actions(actions, task._action_shape, task.agent_names)  # raises
         return out, command
 
+    def apply_faults(self, command: np.ndarray) -> np.ndarray:
+        """The physical command actually applied: the task's fault hook (``_before_sim``: a
+        stopped failed leader's command zeroed) on :meth:`prepare_actions`' saturated command,
+        saturated again where the hook changed it (as ``Simulator.step`` saturates the
+        hook's output on the stage-by-stage path)."""
+        out = self.task._before_sim(command)
+        if out is not command:
+            out = np.minimum(np.maximum(out, self._limits[0]), self._limits[1])
+        return out
+
+    def _fail_args(self, t_new):
+        task = self.task
+        if not self._has_fail:
+            return self._no_fail
+        return (True, bool(task._fail_stop), t_new, task._failed_at, float(task._timeout),
+                task._frozen)  # fmt: skip
+
     def _channel_args(self, tx, values):
         sim = self.task.sim
         ch = sim.channel
@@ -356,7 +433,8 @@ class FusedStep:
         if ch.config.tdma_slot_s is not None:
             tx = ch._schedule(t, tx)
         inputs = ch.kernel_inputs(tx, values, sim.rng.view(None))
-        return (True, self._sent_from, self._s_prev, t) + inputs + ch.kernel_state()
+        return (True, self._sent_from, self._s_prev, t) + inputs + ch.kernel_state() + (
+            ch.airtime_state(),)  # fmt: skip
 
     def step(self, a: np.ndarray, command: np.ndarray, tx, message):
         """One step of every env under clipped actions ``a`` and saturated ``command``;
@@ -429,9 +507,10 @@ class FusedStep:
         truncated = np.empty(E, dtype=bool)
         end = np.empty(E, dtype=bool)
         done = (step_count, max_steps) + flags + (terminated, truncated, end)
+        fail = self._fail_args(t_new)
         run = threaded_step if self.parallel else fused_step
         try:
-            run(dyn, chan, obsv, own, shared, form, cov, terms, done)
+            run(dyn, chan, fail, obsv, own, shared, form, cov, terms, done)
         except BaseException:
             if counters is not None:
                 sim.rng.counters[...] = counters
