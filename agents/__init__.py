@@ -20,16 +20,16 @@
   import needs no Ray (:meth:`RLlibPolicy.load` does).
 """
 
-from typing import Any
+#: marks the package as the project's own (auv_envs.package_check); set before any import
+__project__ = "auv_envs"
+
+from typing import Any  # noqa: E402
 
 from agents.analytic_policy import AnalyticPolicy
 from agents.event_trigger import EventTriggerPolicy
 from agents.ilos import ILOSGains, ILOSPolicy
 from agents.lapierre import LapierreGains, LapierrePolicy
 from auv_envs.control import AnalyticCore
-
-#: marks the package as the project's own (auv_envs.package_check)
-__project__ = "auv_envs"
 
 __all__ = [
     "AnalyticCore",

@@ -14,7 +14,12 @@ from __future__ import annotations
 from gymnasium.envs.registration import register as _gym_register
 from gymnasium.envs.registration import registry as _gym_registry
 
+from auv_envs.package_check import require_imported_own as _require_imported_own
+
 __version__ = "0.1.0"
+
+# an imported agents / baselines / train that is another distribution's: a clear ImportError
+_require_imported_own()
 
 #: entry points: functions that check ``render_mode`` before the env is built (a class would
 #: have ``gymnasium.make`` read it against its metadata first: ``make_task_env``)

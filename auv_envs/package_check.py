@@ -5,7 +5,9 @@ Those names are generic: another installed distribution can provide a package of
 shows as ``No module named 'baselines.cli'`` far from its cause; :func:`require_own_packages`
 turns it into an ``ImportError`` that names the clashing package's folder and the fix. Each of
 the project's packages calls it, at import, for the packages it imports itself (``train`` for
-``agents`` and ``baselines``; ``baselines`` for ``agents``).
+``agents`` and ``baselines``; ``baselines`` for ``agents``), and ``auv_envs`` at its own import
+checks those of the three already imported (:func:`require_imported_own`): a shadowing package
+cannot check itself, but the project's code it reaches imports ``auv_envs``.
 
 A package is the project's own when its ``__init__.py`` holds the line :data:`MARKER`; the check
 reads the file and imports nothing. A name that is not installed at all is left to the import
@@ -15,9 +17,10 @@ that follows (its ``ModuleNotFoundError`` is clear already).
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
-__all__ = ["MARKER", "OWN_PACKAGES", "require_own_packages"]
+__all__ = ["MARKER", "OWN_PACKAGES", "require_imported_own", "require_own_packages"]
 
 #: the line every one of the project's top-level packages has in its ``__init__.py``
 MARKER = '__project__ = "auv_envs"'
@@ -49,11 +52,29 @@ def require_own_packages(*names: str) -> None:
         if MARKER in text:
             continue
         where = path.parent if path.name == "__init__.py" else path
-        raise ImportError(
-            f"the package {name!r} found at {where} is not auv_envs' own {name!r}: another "
-            f"installed package of that name shadows it (OpenAI's 'baselines' is a known one). "
-            f"Uninstall it (pip uninstall {name}, or the distribution that provides {where}) or "
-            f"install auv_envs into a virtual environment of its own.",
-            name=name,
-            path=str(where),
-        )
+        raise _clash(name, where)
+
+
+def _clash(name: str, where) -> ImportError:
+    return ImportError(
+        f"the package {name!r} found at {where} is not auv_envs' own {name!r}: another "
+        f"installed package of that name shadows it (OpenAI's 'baselines' is a known one). "
+        f"Uninstall it (pip uninstall {name}, or the distribution that provides {where}) or "
+        f"install auv_envs into a virtual environment of its own.",
+        name=name,
+        path=str(where),
+    )
+
+
+def require_imported_own() -> None:
+    """``ImportError`` (as :func:`require_own_packages`') when a package of
+    :data:`OWN_PACKAGES` already imported is not the project's (no ``__project__ ==
+    "auv_envs"``: the project's packages set it before any import); imports nothing and reads no
+    file."""
+    for name in OWN_PACKAGES:
+        mod = sys.modules.get(name)
+        if mod is None or getattr(mod, "__project__", None) == "auv_envs":
+            continue
+        file = getattr(mod, "__file__", None)
+        where = Path(file).parent if file else next(iter(getattr(mod, "__path__", [])), name)
+        raise _clash(name, where)

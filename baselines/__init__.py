@@ -1,8 +1,8 @@
 """Benchmarks, paper reproduction and command-line helpers of auv_envs (they import ``agents``)."""
 
-from auv_envs.package_check import require_own_packages
-
-#: marks the package as the project's own (auv_envs.package_check)
+#: marks the package as the project's own (auv_envs.package_check); set before any import
 __project__ = "auv_envs"
+
+from auv_envs.package_check import require_own_packages  # noqa: E402
 
 require_own_packages("agents")

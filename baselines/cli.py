@@ -24,12 +24,12 @@ import yaml
 #: optional dependencies and the extra that installs them
 INSTALL_HINTS = {
     "torch": 'pip install torch==2.13.0 && pip install -e ".[train]"',
-    "stable_baselines3": 'pip install -e ".[train]"',
+    "stable_baselines3": 'pip install torch==2.13.0 && pip install -e ".[train]"',
     "imageio": 'pip install -e ".[render]"',
     "PIL": 'pip install -e ".[render]"',
     "numba": 'pip install -e ".[fast]"',
-    "tensorboard": 'pip install -e ".[train]"',
-    "rich": 'pip install -e ".[train]"',
+    "tensorboard": 'pip install torch==2.13.0 && pip install -e ".[train]"',
+    "rich": 'pip install torch==2.13.0 && pip install -e ".[train]"',
     "mpe2": 'pip install -e ".[peers]"',
     "vmas": 'pip install -e ".[peers]"',
     "imageio_ffmpeg": "pip install 'imageio[ffmpeg]'",
@@ -73,7 +73,10 @@ def check_out_dir(path: str | Path, option: str = "--out") -> Path:
     folder is made and removed in ``path`` (when it exists) or in its nearest existing parent, so
     a read-only file system, ``/proc`` or a folder of another user is found before any work, not
     after it (nothing is left behind). Raises ``ValueError``
-    ``"{option} PATH is not writable: REASON"``."""
+    ``"{option} PATH is not writable: REASON"``, and for an empty ``path`` (which would write into
+    the current folder) ``"{option} must name a folder"``."""
+    if not str(path).strip():
+        raise ValueError(f"{option} must name a folder, got an empty string")
     p = Path(path)
     parent = p
     while not parent.exists() and parent != parent.parent:
@@ -93,7 +96,10 @@ def check_out_dir(path: str | Path, option: str = "--out") -> Path:
 
 def check_out_file(path: str | Path, option: str = "--out") -> Path:
     """``path`` as an output file: not a folder, and its folder writable (:func:`check_out_dir`);
-    raises ``ValueError`` ``"{option} PATH is not writable: REASON"``."""
+    raises ``ValueError`` ``"{option} PATH is not writable: REASON"`` (an empty ``path``:
+    ``"{option} must name a file"``)."""
+    if not str(path).strip():
+        raise ValueError(f"{option} must name a file, got an empty string")
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"{option} {p} is not writable: it is a folder; name a file")

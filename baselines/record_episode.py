@@ -93,7 +93,8 @@ def policy_and_env(args: argparse.Namespace, render_mode: str | None):
     """``(spec, env, policy)`` of the arguments (:mod:`baselines.replay`)."""
     from baselines.replay import env_kind_of, make_env, resolve_policy
 
-    spec = resolve_policy(args.policy or f"analytic_{args.variant}", args.device)
+    policy = f"analytic_{args.variant}" if args.policy is None else args.policy
+    spec = resolve_policy(policy, args.device)
     kind = env_kind_of(spec, args.env)
     env = make_env(kind, spec, render_mode, args.seconds, args.vehicle_model)
     return spec, env, spec.make(env)

@@ -67,6 +67,8 @@ def resolve_policy(name_or_run: str, device: str = "cpu"):
     from agents.trained import pretrained_names
     from baselines.benchmark import policy_specs
 
+    if not str(name_or_run).strip():
+        raise ValueError("--policy must name a policy, a shipped model or a run folder, got ''")
     specs = _baseline_specs()
     if name_or_run in specs:
         return specs[name_or_run]

@@ -58,3 +58,11 @@ def test_check_out_file(tmp_path):
         check_out_file("/proc/a.gif")
     with pytest.raises(ValueError, match="it is a folder"):
         check_out_file(tmp_path)
+
+
+def test_an_empty_out_is_refused():
+    """An empty --out would write into the current folder."""
+    with pytest.raises(ValueError, match="--out must name a folder, got an empty string"):
+        check_out_dir("")
+    with pytest.raises(ValueError, match="--out must name a file, got an empty string"):
+        check_out_file(" ")

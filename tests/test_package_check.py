@@ -61,3 +61,21 @@ def test_the_error_as_a_function(tmp_path, monkeypatch):
     with pytest.raises(ImportError, match=r"'train' found at .* \(pip uninstall train") as e:
         require_own_packages("agents", "train")
     assert e.value.name == "train" and e.value.path == str(tmp_path / "train")
+
+
+@pytest.mark.parametrize("name", ["agents", "baselines"])
+def test_a_shadowing_package_imported_first_is_caught_by_auv_envs(tmp_path, name):
+    """A shadowing package cannot check itself; the project's code it reaches imports auv_envs,
+    which checks the packages already imported (as README's ``import agents, auv_envs``)."""
+    proc = _run_with_impostor(tmp_path, name, f"import {name}, auv_envs")
+    assert proc.returncode != 0
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("ImportError: the package"), proc.stderr[-2000:]
+    assert f"{name!r} found at {tmp_path / name}" in last
+
+
+def test_the_projects_own_packages_pass_auv_envs_check():
+    code = "import agents, baselines, train, auv_envs; import baselines.benchmark, train.config"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=600, cwd=ROOT)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]

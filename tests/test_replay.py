@@ -131,3 +131,11 @@ def test_enjoy_user_errors(argv, words, capsys):
     assert err.startswith("error: ") and len(err.strip().splitlines()) == 1, err
     for w in words:
         assert w in err
+
+
+def test_an_empty_policy_name_is_refused():
+    """``--policy ''`` is neither the default nor the current folder as a run."""
+    from baselines import replay
+
+    with pytest.raises(ValueError, match="--policy must name a policy"):
+        replay.resolve_policy("")

@@ -57,7 +57,10 @@ def make_torchrl_env(
 
     check_obs_dtype(obs_dtype)
     import gymnasium as gym
-    from torchrl.envs import GymWrapper
+
+    from auv_envs.optional import require
+
+    GymWrapper = require("torchrl.envs", "make_torchrl_env").GymWrapper
 
     import auv_envs  # noqa: F401  (registers the ids)
 

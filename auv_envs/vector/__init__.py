@@ -42,12 +42,11 @@ _SB3_NAMES = (
 
 
 def __getattr__(name: str) -> Any:
+    from auv_envs.optional import require
+
     if name == "FormationSB3VecEnv":
-        from auv_envs.vector.sb3_formation import FormationSB3VecEnv
-
-        return FormationSB3VecEnv
+        sb3_formation = require("auv_envs.vector.sb3_formation", f"auv_envs.vector.{name}")
+        return sb3_formation.FormationSB3VecEnv
     if name in _SB3_NAMES:
-        from auv_envs.vector import sb3_vec
-
-        return getattr(sb3_vec, name)
+        return getattr(require("auv_envs.vector.sb3_vec", f"auv_envs.vector.{name}"), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
