@@ -65,7 +65,8 @@ def plot_learning_curve(
     ax.set_xlabel("timesteps")
     ax.set_ylabel("training episode return (symlog)")
     ax.set_title("training episodes")
-    ax.legend(loc="lower right", fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # a short run may have no episode yet
+        ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
 
     ax = axes[1]
@@ -84,7 +85,8 @@ def plot_learning_curve(
     ax.set_xlabel("timesteps")
     ax.set_ylabel("mean evaluation return (symlog)")
     ax.set_title(f"evaluation ({eval_result.get('episodes', '?')} seeded episodes)")
-    ax.legend(loc="lower right", fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # a short run may have no episode yet
+        ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
