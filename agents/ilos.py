@@ -59,7 +59,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.analytic_policy import AnalyticCore, AnalyticPolicy
+from agents.analytic_policy import AnalyticCore, AnalyticPolicy, mission_speed_source
 from agents.controllers import PathFollowingGains, speed_command
 from auv_envs.core.frenet import wrap_angle
 from auv_envs.core.validation import check_positive, check_range
@@ -147,8 +147,9 @@ class ILOSCore(AnalyticCore):
     """
 
     def __init__(self, options, layout, action_map, variant: str = "feedforward",
-                 gains: ILOSGains | None = None):  # fmt: skip
-        super().__init__(options, layout, action_map, variant)
+                 gains: ILOSGains | None = None, leader_speed_source=None):  # fmt: skip
+        super().__init__(options, layout, action_map, variant,
+                         leader_speed_source=leader_speed_source)  # fmt: skip
         if gains is None:
             under = isinstance(self.controller.model, UnderactuatedModel)
             gains = ILOSGains.underactuated() if under else ILOSGains()
@@ -178,16 +179,17 @@ class ILOSCore(AnalyticCore):
         idx = (np.repeat(np.arange(E), K), who)
         return self.integral[idx], idx
 
-    def _speed_law(self, fallback: np.ndarray):
+    def _speed_law(self, fallback: np.ndarray, leader_speed: np.ndarray | None = None):
         """``speed_law(x, c1, s_dot) -> v_cmd (E*K, V)`` (m/s) of the coordination law on the
-        prediction's state ``x`` (its ``delta_s``)
+        prediction's state ``x`` (its ``delta_s``), the leader flying ``leader_speed`` (its
+        mission speed now, ``FleetInputs.leader_speed_now``; None: the nominal speed)
         (fallback rows: the feed-forward law with the slot as the leader's position, as in
         AnalyticCore)."""
         ctl, fb = self.controller, self.fallback
 
         def law(x: dict, c1: np.ndarray, s_dot: np.ndarray) -> np.ndarray:
             delta_s = x["delta_s"]
-            v_d, v_d_dot = ctl.speeds_from(delta_s, c1, s_dot)
+            v_d, v_d_dot = ctl.speeds_from(delta_s, c1, s_dot, leader_speed)
             if fb is not ctl and fallback.any():
                 f_d, f_d_dot = fb.speeds_from(delta_s, c1, s_dot)
                 v_d = np.where(fallback[:, None], f_d, v_d)
@@ -221,7 +223,8 @@ class ILOSCore(AnalyticCore):
 
         # every column of a row is that row's observer (as AnalyticCore's inputs): its y_int
         state = {"y_int": np.repeat(y_int[:, None], self.n_vehicles, axis=1)}
-        kin, _, rates = self.controller.held_commands(inp, law, state, self._speed_law(fallback))
+        speed = self._speed_law(fallback, inp.leader_speed_now)
+        kin, _, rates = self.controller.held_commands(inp, law, state, speed)
         v_cmd, r_cmd = kin[rows, who, 0], kin[rows, who, 1]
         y_int_dot = rates["y_int"][col]
         lim = self.gains.max_integral_s
@@ -257,7 +260,8 @@ class ILOSPolicy(AnalyticPolicy):
     def __init__(self, env, variant: str = "feedforward", gains: ILOSGains | None = None):
         super().__init__(env, variant=variant)
         inner = getattr(self._task, "inner", self._task)
-        self.core = ILOSCore(inner.options, inner.layout, inner.action_map, variant, gains)
+        self.core = ILOSCore(inner.options, inner.layout, inner.action_map, variant, gains,
+                          leader_speed_source=mission_speed_source(inner))  # fmt: skip
         self.gains = self.core.gains
 
     @property

@@ -86,7 +86,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.analytic_policy import AnalyticCore, AnalyticPolicy
+from agents.analytic_policy import AnalyticCore, AnalyticPolicy, mission_speed_source
 from agents.controllers import PathFollowingGains
 from agents.controllers.path_following import (
     approach_angle,
@@ -225,8 +225,9 @@ class LapierreCore(AnalyticCore):
     _finish = ILOSCore._finish
 
     def __init__(self, options, layout, action_map, variant: str = "feedforward",
-                 gains: LapierreGains | None = None):  # fmt: skip
-        super().__init__(options, layout, action_map, variant)
+                 gains: LapierreGains | None = None, leader_speed_source=None):  # fmt: skip
+        super().__init__(options, layout, action_map, variant,
+                         leader_speed_source=leader_speed_source)  # fmt: skip
         model = self.controller.model
         self.underactuated = isinstance(model, UnderactuatedModel)
         if gains is None:
@@ -314,5 +315,6 @@ class LapierrePolicy(AnalyticPolicy):
     def __init__(self, env, variant: str = "feedforward", gains: LapierreGains | None = None):
         super().__init__(env, variant=variant)
         inner = getattr(self._task, "inner", self._task)
-        self.core = LapierreCore(inner.options, inner.layout, inner.action_map, variant, gains)
+        self.core = LapierreCore(inner.options, inner.layout, inner.action_map, variant, gains,
+                          leader_speed_source=mission_speed_source(inner))  # fmt: skip
         self.gains = self.core.gains

@@ -294,3 +294,23 @@ def test_fleet_bits_are_what_the_channel_carried(options) -> None:
     np.testing.assert_allclose(v["follower_bits_per_s"] * duration, carried[:, 1:].sum(axis=1))
     if "leader_failure_time" in options:
         assert (carried[:, 1:].sum(axis=1) > 0).all()  # the followers did send
+
+
+@pytest.mark.parametrize("policy", ["ilos", "event"])
+def test_every_baseline_leader_flies_the_schedule(policy) -> None:
+    """ILOS and the event trigger fly the mission speed profile as the analytic leader does (a
+    leader that ignored it would skip the inspection stops and win the bits scenarios)."""
+    from agents import EventTriggerPolicy, ILOSPolicy
+
+    make = {"ilos": ILOSPolicy, "event": EventTriggerPolicy}[policy]
+    task = FormationTask(
+        FormationOptions.from_kwargs(
+            episode_length_s=40.0, speed_schedule=[[0.0, 1.0], [20.0, 0.5]]
+        ),
+        1,
+    )
+    obs, _ = task.reset(seeds=np.array([0]))
+    pol = make(task, variant="feedforward")
+    for _ in range(400):
+        obs, *_ = task.step(pol.act(obs))
+    assert abs(float(task.sim.state[0, 0, st.U]) - 0.5) < 0.05
