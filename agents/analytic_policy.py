@@ -25,7 +25,7 @@ import numpy as np
 from auv_envs.control import CurrentAwareGains, PathFollowingGains
 from auv_envs.control.analytic import AnalyticCore, mission_speed_limit, mission_speed_source
 
-__all__ = ["AnalyticCore", "AnalyticPolicy", "mission_speed_limit"]
+__all__ = ["AnalyticCore", "AnalyticPolicy", "SteeringPolicy", "mission_speed_limit"]
 
 
 def _task_of(env):
@@ -140,3 +140,34 @@ class AnalyticPolicy:
             # a single-agent vector env (Gymnasium VectorEnv or SB3 VecEnv): (N, D) -> (N, A)
             return self.core.act(obs[:, None], self._agents)[:, 0]
         return self.core.act(obs, self._agents)
+
+
+class SteeringPolicy(AnalyticPolicy):
+    """:class:`AnalyticPolicy` with another path follower: the speed coordination, takeover and
+    gate of :class:`AnalyticCore`, the steering of :attr:`core_class` (a subclass of
+    ``AnalyticCore`` taking ``gains``), built with the mission's speed source. The base of
+    :class:`agents.ILOSPolicy` and :class:`agents.LapierrePolicy`.
+
+    Args:
+        env: as for :class:`AnalyticPolicy`.
+        variant: the follower speed law, ``"feedforward"`` (default) or ``"paper"``.
+        gains: the steering law's gains (default: :attr:`core_class`'s).
+    """
+
+    #: the batched core of the steering law
+    core_class: type[AnalyticCore] = AnalyticCore
+
+    def __init__(self, env, variant: str = "feedforward", gains=None):
+        self._gains_arg = gains
+        super().__init__(env, variant=variant)
+        self.gains = self.core.gains
+
+    def _make_core(self, inner, variant: str, **_paper_law_options) -> AnalyticCore:
+        return self.core_class(
+            inner.options,
+            inner.layout,
+            inner.action_map,
+            variant,
+            self._gains_arg,
+            leader_speed_source=mission_speed_source(inner),
+        )

@@ -59,8 +59,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.analytic_policy import AnalyticPolicy
-from auv_envs.control import AnalyticCore, PathFollowingGains, mission_speed_source, speed_command
+from agents.analytic_policy import SteeringPolicy
+from auv_envs.control import AnalyticCore, PathFollowingGains, speed_command
 from auv_envs.core.frenet import wrap_angle
 from auv_envs.core.validation import check_positive, check_range
 from auv_envs.core.vehicles import DynamicModel, UnderactuatedModel
@@ -248,7 +248,7 @@ class ILOSCore(AnalyticCore):
         return out
 
 
-class ILOSPolicy(AnalyticPolicy):
+class ILOSPolicy(SteeringPolicy):
     """Integral LOS steering with the paper's speed coordination (module docstring).
 
     Args:
@@ -258,20 +258,10 @@ class ILOSPolicy(AnalyticPolicy):
             vehicle :meth:`ILOSGains.underactuated`).
     """
 
-    def __init__(self, env, variant: str = "feedforward", gains: ILOSGains | None = None):
-        self._gains_arg = gains
-        super().__init__(env, variant=variant)
-        self.gains = self.core.gains
+    core_class = ILOSCore
 
-    def _make_core(self, inner, variant: str, **_paper_law_options) -> ILOSCore:
-        return ILOSCore(
-            inner.options,
-            inner.layout,
-            inner.action_map,
-            variant,
-            self._gains_arg,
-            leader_speed_source=mission_speed_source(inner),
-        )
+    def __init__(self, env, variant: str = "feedforward", gains: ILOSGains | None = None):
+        super().__init__(env, variant, gains)
 
     @property
     def integral_state(self) -> np.ndarray | None:

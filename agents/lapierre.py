@@ -86,9 +86,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.analytic_policy import AnalyticPolicy
+from agents.analytic_policy import SteeringPolicy
 from agents.ilos import ILOSCore
-from auv_envs.control import AnalyticCore, PathFollowingGains, mission_speed_source
+from auv_envs.control import AnalyticCore, PathFollowingGains
 from auv_envs.control.path_following import (
     approach_angle,
     sin_difference_quotient,
@@ -302,7 +302,7 @@ class LapierreCore(AnalyticCore):
         return self._finish(cmd, x, who, leading).reshape(E, K, -1)
 
 
-class LapierrePolicy(AnalyticPolicy):
+class LapierrePolicy(SteeringPolicy):
     """Lapierre-Jouvencel steering with the paper's speed coordination (module docstring).
 
     Args:
@@ -312,17 +312,7 @@ class LapierrePolicy(AnalyticPolicy):
             vehicle :meth:`LapierreGains.underactuated`).
     """
 
-    def __init__(self, env, variant: str = "feedforward", gains: LapierreGains | None = None):
-        self._gains_arg = gains
-        super().__init__(env, variant=variant)
-        self.gains = self.core.gains
+    core_class = LapierreCore
 
-    def _make_core(self, inner, variant: str, **_paper_law_options) -> LapierreCore:
-        return LapierreCore(
-            inner.options,
-            inner.layout,
-            inner.action_map,
-            variant,
-            self._gains_arg,
-            leader_speed_source=mission_speed_source(inner),
-        )
+    def __init__(self, env, variant: str = "feedforward", gains: LapierreGains | None = None):
+        super().__init__(env, variant, gains)

@@ -11,11 +11,21 @@ __all__ = ["EXTRAS", "require"]
 #: top-level module -> the install line that provides it (CPU torch first: a plain ``torch``
 #: requirement pulls a multi-GB CUDA build)
 EXTRAS = {
-    "stable_baselines3": 'pip install torch==2.13.0 && pip install -e ".[train]"',
     "torch": 'pip install torch==2.13.0 && pip install -e ".[train]"',
+    "stable_baselines3": 'pip install torch==2.13.0 && pip install -e ".[train]"',
+    "tensorboard": 'pip install torch==2.13.0 && pip install -e ".[train]"',
+    "rich": 'pip install torch==2.13.0 && pip install -e ".[train]"',
     "torchrl": 'pip install torch==2.13.0 && pip install -e ".[torchrl]"',
     "tensordict": 'pip install torch==2.13.0 && pip install -e ".[torchrl]"',
     "benchmarl": 'pip install torch==2.13.0 && pip install -e ".[benchmarl]"',
+    "ray": 'pip install torch==2.13.0 && pip install -e ".[rllib]" (a venv of its own)',
+    "imageio": 'pip install -e ".[render]"',
+    "PIL": 'pip install -e ".[render]"',
+    "imageio_ffmpeg": "pip install 'imageio[ffmpeg]'",
+    "numba": 'pip install -e ".[fast]"',
+    "mpe2": 'pip install -e ".[peers]"',
+    "vmas": 'pip install -e ".[peers]"',
+    "optuna": 'pip install -e ".[tune]"',
 }
 
 

@@ -21,20 +21,10 @@ from pathlib import Path
 
 import yaml
 
-#: optional dependencies and the extra that installs them
-INSTALL_HINTS = {
-    "torch": 'pip install torch==2.13.0 && pip install -e ".[train]"',
-    "stable_baselines3": 'pip install torch==2.13.0 && pip install -e ".[train]"',
-    "imageio": 'pip install -e ".[render]"',
-    "PIL": 'pip install -e ".[render]"',
-    "numba": 'pip install -e ".[fast]"',
-    "tensorboard": 'pip install torch==2.13.0 && pip install -e ".[train]"',
-    "rich": 'pip install torch==2.13.0 && pip install -e ".[train]"',
-    "mpe2": 'pip install -e ".[peers]"',
-    "vmas": 'pip install -e ".[peers]"',
-    "imageio_ffmpeg": "pip install 'imageio[ffmpeg]'",
-    "ray": 'pip install torch==2.13.0 && pip install -e ".[rllib]" (a venv of its own)',
-}
+from auv_envs.optional import EXTRAS
+
+#: optional dependencies and the line that installs them (one table: auv_envs.optional)
+INSTALL_HINTS = EXTRAS
 
 
 class ArgumentParser(argparse.ArgumentParser):
