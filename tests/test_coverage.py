@@ -360,6 +360,33 @@ def test_numba_kernel_matches_numpy(bank: PathBank) -> None:
     assert trs[0].seen.sum() > 1000
 
 
+@pytest.mark.skipif(not HAVE_NUMBA, reason="needs numba")
+def test_numba_summary_matches_numpy(bank: PathBank) -> None:
+    """The compiled summary (one pass over the ended envs' inspected bins) gives the NumPy
+    reference's values bit for bit, for every env, masks and envs with nothing inspected."""
+    pidx = np.array([0, 1, 2, 1, 0, 2])
+    trs = [CoverageTracker(bank, OFFSETS, num_envs=6, backend=b) for b in ("numpy", "numba")]
+    masks = [None, np.array([True, False, True, False, False, True]), np.zeros(6, bool)]
+    for i, (q, psi, s) in enumerate(_random_flight(bank, pidx, 120, seed=13)):
+        if i == 40:  # env 3 restarts: a short record beside long ones
+            for tr in trs:
+                tr.reset(np.arange(6) == 3)
+        for tr in trs:
+            tr.update(q, psi, s, pidx)
+        if i % 30 == 0 or i == 119:
+            for m in masks:
+                ref, got = trs[0].summary(m), trs[1].summary(m)
+                for key in ref:
+                    np.testing.assert_array_equal(got[key], ref[key], err_msg=key)
+    assert np.nanmin(trs[1].summary()["longest_gap_m"]) >= 0.0
+    for tr in trs:
+        tr.reset(np.arange(6) == 1)  # nothing inspected: NaN fractions, 0 m
+    ref, got = trs[0].summary(), trs[1].summary()
+    assert np.isnan(got["all"][1]) and got["inspected_m"][1] == 0.0
+    for key in ref:
+        np.testing.assert_array_equal(got[key], ref[key], err_msg=key)
+
+
 def test_search_window_misses_nothing_on_curves(bank: PathBank) -> None:
     """The tested bins (range + 2 m around the abeam arc length) hold everything a brute-force
     search (a 60 m margin) finds, along-track errors of ~1 m and curves of 60 m radius."""

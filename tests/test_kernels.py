@@ -112,3 +112,43 @@ def test_compiled_closest_arc_length_equals_reference() -> None:
     np.testing.assert_array_equal(
         sim._closest_arc_length(pidx, xy), sim.bank.closest_arc_length(pidx, xy)
     )
+
+
+def test_compiled_lookup_equals_reference() -> None:
+    """The resets' path look-up, compiled, gives PathBank.lookup's values bit for bit (inside,
+    before and beyond several paths and pipelines, a rolling seabed's depths)."""
+    from auv_envs.tasks.formation import FormationTask
+    from auv_envs.tasks.options import FormationOptions
+
+    opts = FormationOptions.from_kwargs(pipelines=["paper", "s_curve", "straight"],
+                                        seabed="rolling")  # fmt: skip
+    sim = FormationTask(opts, num_envs=4).sim
+    rng = np.random.default_rng(3)
+    for bank in (sim.bank, sim.pipeline_bank):
+        pidx = rng.integers(0, bank.n_paths, (200, 3))
+        s = rng.uniform(-50.0, 900.0, (200, 3))
+        got, ref = sim._lookup(bank, pidx, s), bank.lookup(pidx, s)
+        for i, f in enumerate(("x", "y", "z", "psi", "curvature")):
+            np.testing.assert_array_equal(got[i], getattr(ref, f), err_msg=f)
+        assert np.ptp(got[2]) > 0.5
+
+
+@pytest.mark.parametrize("n_envs", [1, 6])
+def test_masked_reset_numba_equals_numpy(n_envs: int) -> None:
+    """A masked reset (the compiled look-ups and draws of the Numba backend) puts the same
+    state, bit for bit, as the NumPy backend's, other envs untouched."""
+    start = StartConfig(position_noise_m=3.0, heading_noise_rad=0.4, speed_noise_mps=0.05)
+    cfg = SimConfig(start=start, pipeline="s_curve", seabed="rolling",
+                    current=CurrentConfig(mean_speed_mps=0.2, speed_std_mps=0.05,
+                                          direction_std_rad=0.3, max_speed_mps=0.5))  # fmt: skip
+    sims = [Simulator(cfg.replace(backend=b), num_envs=n_envs) for b in ("numpy", "numba")]
+    for sim in sims:
+        sim.reset(seeds=np.arange(n_envs) + 7)
+    mask = np.arange(n_envs) % 2 == 0
+    for k in range(3):
+        for sim in sims:
+            sim.reset(seeds=np.arange(mask.sum()) + 100 * k, mask=mask)
+            sim.reset(mask=~mask)
+        np.testing.assert_array_equal(sims[0].state, sims[1].state)
+        np.testing.assert_array_equal(sims[0].current.velocity(), sims[1].current.velocity())
+        np.testing.assert_array_equal(sims[0].rng.counters, sims[1].rng.counters)

@@ -335,6 +335,14 @@ if HAVE_NUMBA:
                 s = min(max(s + step, 0.0), lengths[p])
             out[i] = s
 
+    @_jit
+    def lookup_kernel(tab, kmax, ds, nsamp, lengths, pidx, s, out):
+        """``PathBank.lookup`` (the same arithmetic) of points ``i``: path ``pidx[i]`` at arc
+        length ``s[i]`` (m) into ``out[:, i]`` = x, y, z (m), psi (rad), curvature (1/m)."""
+        for i in range(pidx.shape[0]):
+            x, y, z, psi, c = _lookup(tab, kmax, ds, nsamp, lengths, pidx[i], s[i])
+            out[0, i], out[1, i], out[2, i], out[3, i], out[4, i] = x, y, z, psi, c
+
     step_serial = _make_step(False)
     step_parallel = _make_step(True)
     observe_serial = _make_observe(False)
@@ -342,6 +350,17 @@ if HAVE_NUMBA:
 
 #: batches with at least this many vehicles use the multi-threaded kernels
 PARALLEL_THRESHOLD = 4096
+
+
+def lookup(bank, tables: np.ndarray, path_index: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``bank.lookup(path_index, s)`` by :func:`lookup_kernel` (``tables``: ``pack_tables(bank)``):
+    an array ``(5, *s.shape)`` of x, y, z (m), psi (rad) and curvature (1/m), the same values."""
+    shape = np.broadcast_shapes(np.shape(path_index), np.shape(s))
+    p = np.ascontiguousarray(np.broadcast_to(path_index, shape), dtype=np.intp).reshape(-1)
+    q = np.ascontiguousarray(np.broadcast_to(s, shape), dtype=np.float64).reshape(-1)
+    out = np.empty((5, p.shape[0]))
+    lookup_kernel(tables, bank.kmax, bank.ds, bank.n_samples, bank.lengths, p, q, out)
+    return out.reshape((5, *shape))
 
 
 def pack_tables(bank) -> np.ndarray:

@@ -35,7 +35,7 @@ try:
 except ImportError:  # pragma: no cover - numba is optional
     _numba = None
 
-_uniform_all = None
+_uniform_all = _uniform_rows = None
 if _numba is not None:
 
     @_numba.njit(cache=True, nogil=True)
@@ -58,7 +58,24 @@ if _numba is not None:
                 bits = _mix_one(base + np.uint64(j) * golden)
                 out[e, j] = np.float64(bits >> np.uint64(11)) * 2.0**-53
 
+    @_numba.njit(cache=True, nogil=True)
+    def _uniform_rows_impl(keys, counters, idx, out):
+        """:meth:`BatchedRandom.uniform` of the envs ``idx`` into ``out`` ``(len(idx), n)``:
+        NumPy's ``_bits`` arithmetic, the counters read before any is advanced (an index given
+        twice gets the same numbers and one advance, as with NumPy's fancy indexing)."""
+        golden = np.uint64(0x9E3779B97F4A7C15)
+        old = np.empty(idx.shape[0], dtype=np.uint64)
+        for r in range(idx.shape[0]):
+            old[r] = counters[idx[r]]
+        for r in range(idx.shape[0]):
+            base = _mix_one(keys[idx[r]] ^ _mix_one(old[r] + golden))
+            counters[idx[r]] = old[r] + np.uint64(1)
+            for j in range(out.shape[1]):
+                bits = _mix_one(base + np.uint64(j) * golden)
+                out[r, j] = np.float64(bits >> np.uint64(11)) * 2.0**-53
+
     _uniform_all = _uniform_all_impl
+    _uniform_rows = _uniform_rows_impl
 
 
 def seed_to_key(seeds: np.ndarray) -> np.ndarray:
@@ -111,6 +128,12 @@ class BatchedRandom:
             _uniform_all(self.keys, self.counters, out.reshape(self.num_envs, -1))
             return out
         idx = self._indices(mask)
+        if _uniform_rows is not None and self.counters.flags.c_contiguous:
+            n = int(np.prod(tail, dtype=np.int64))
+            out = np.empty((idx.shape[0], *tail))
+            idx = np.asarray(idx, dtype=np.intp)
+            _uniform_rows(self.keys, self.counters, idx, out.reshape(idx.shape[0], n))
+            return out
         return (self._bits(tuple(tail), idx) >> np.uint64(11)).astype(np.float64) * 2.0**-53
 
     def normal(self, tail: tuple[int, ...] = (), mask: np.ndarray | None = None) -> np.ndarray:

@@ -169,6 +169,7 @@ class Simulator:
         self.track = np.zeros((E, V, self.n_substeps, 4))
         if self.backend == "numba":
             self._tables = kernels.pack_tables(self.bank)
+            self._pipe_tables = kernels.pack_tables(self.pipeline_bank)  # the resets' look-ups
             self.model = self._model  # packs the kernel's parameters
             self._integ = 0 if config.integrator == "euler" else 1
             parallel = E * V >= kernels.PARALLEL_THRESHOLD
@@ -243,13 +244,12 @@ class Simulator:
             heading = np.broadcast_to(np.asarray(start.headings_rad, dtype=float), (n, V)).copy()
         else:
             sigma = start.arc_length_m - self.along_track_offsets  # leader-path arc length
-            base = self.pipeline_bank.lookup(pipe[:, None], sigma[None, :])
             s_own = sigma - self.lateral_offsets * (
-                base.psi - self.pipeline_bank.psi_start[pipe, None]
+                self._lookup_psi(pipe, sigma) - self.pipeline_bank.psi_start[pipe, None]
             )
-            pt = self.bank.lookup(pidx, np.broadcast_to(s_own, (n, V)))
-            pos = np.stack([pt.x, pt.y, pt.z], axis=-1)
-            heading = pt.psi + np.asarray(start.headings_rad, dtype=float)
+            pt = self._lookup(self.bank, pidx, np.broadcast_to(s_own, (n, V)))
+            pos = np.moveaxis(pt[:3], 0, -1).copy()  # (n, V, 3) x, y, z
+            heading = pt[3] + np.asarray(start.headings_rad, dtype=float)
         pos[..., :2] += start.position_noise_m * noise[..., :2]
         heading = heading + start.heading_noise_rad * noise[..., 2]
         x[..., st.X : st.Z + 1] = pos
@@ -265,6 +265,21 @@ class Simulator:
             self.channel.reset(mask)
         self._obs = None
         self._obs_ready = False
+
+    def _lookup(self, bank, pidx: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``bank.lookup(pidx, s)`` (``bank``: :attr:`bank` or :attr:`pipeline_bank`) as an
+        array ``(5, *shape)`` of x, y, z, psi, curvature; one compiled call on the Numba
+        backend (``kernels.lookup``: the same arithmetic, bit for bit)."""
+        if self.backend == "numba":
+            tables = self._tables if bank is self.bank else self._pipe_tables
+            return kernels.lookup(bank, tables, pidx, s)
+        pt = bank.lookup(pidx, s)
+        return np.stack([pt.x, pt.y, pt.z, pt.psi, pt.curvature])
+
+    def _lookup_psi(self, pipe: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+        """Pipeline angle (rad) ``(n, V)`` of pipelines ``pipe`` ``(n,)`` at arc lengths
+        ``sigma`` ``(V,)`` (m)."""
+        return self._lookup(self.pipeline_bank, pipe[:, None], sigma[None, :])[3]
 
     def _closest_arc_length(self, pidx: np.ndarray, xy: np.ndarray) -> np.ndarray:
         """``bank.closest_arc_length`` (compiled on the Numba backend: the same arithmetic)."""

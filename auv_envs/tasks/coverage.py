@@ -430,8 +430,15 @@ class CoverageTracker:
         m = np.ones(E, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         if m.shape != (E,):
             raise ValueError(f"mask must have shape ({E},), got {m.shape}")
-        out = {key: np.full(E, np.nan) for key in SUMMARY_KEYS}
+        block = np.full((len(SUMMARY_KEYS), E), np.nan)  # one allocation, a row per key
+        out = dict(zip(SUMMARY_KEYS, block, strict=True))
         if not m.any():
+            return out
+        if self.backend == "numba":  # one compiled pass over the ended envs' bins
+            rows = np.flatnonzero(m)
+            first, last = self.inspected_range(rows)
+            _summary_kernel(self._seen, rows, first, last, self._pad, self.n_vehicles,
+                            self.bin_width_m, block)  # fmt: skip
             return out
         rows = slice(None) if m.all() else np.flatnonzero(m)
         seen = self._seen[rows, :, self._pad : self._pad + self.n_bins]
@@ -448,6 +455,48 @@ class CoverageTracker:
         out["longest_gap_m"][rows] = _longest_run(gap) * self.bin_width_m
         out["inspected_m"][rows] = n_insp * self.bin_width_m
         return out
+
+
+def _summary_loop(seen, rows, first, last, pad, need_all, width, out) -> None:
+    """:meth:`CoverageTracker.summary`'s NumPy arithmetic for the envs ``rows`` as one loop
+    over their inspected bins (``first[j]..last[j]``, :meth:`~CoverageTracker.inspected_range`):
+    the fractions at least 1 / 2 / ``need_all`` cameras image (``covered / n`` in float64, NaN
+    when nothing is inspected), the longest run of bins no camera images times ``width`` (m)
+    and the inspected length ``n * width`` (m) into ``out[:, rows[j]]`` (rows of
+    :data:`SUMMARY_KEYS`). Bins outside the inspected range count for nothing, so the range is
+    all the loop reads (compiled by Numba when installed)."""
+    V = seen.shape[1]
+    for j in range(rows.shape[0]):
+        e = rows[j]
+        n = max(last[j] - first[j] + 1, 0)
+        c1 = 0
+        c2 = 0
+        ca = 0
+        run = 0
+        best = 0
+        for k in range(first[j], last[j] + 1):
+            count = 0
+            for v in range(V):
+                if seen[e, v, pad + k]:
+                    count += 1
+            if count >= 1:
+                c1 += 1
+            if count >= 2:
+                c2 += 1
+            if count >= need_all:
+                ca += 1
+            if count == 0:
+                run += 1
+                if run > best:
+                    best = run
+            else:
+                run = 0
+        if n > 0:
+            out[0, e] = c1 / n
+            out[1, e] = c2 / n
+            out[2, e] = ca / n
+        out[3, e] = best * width
+        out[4, e] = n * width
 
 
 def _longest_run(flags: np.ndarray) -> np.ndarray:
@@ -507,5 +556,7 @@ if HAVE_NUMBA:
                         hits)  # fmt: skip
 
     _update_kernel = numba.njit(cache=True, nogil=True)(_update_loop)
+    _summary_kernel = numba.njit(cache=True, nogil=True)(_summary_loop)
 else:  # pragma: no cover - exercised on machines without numba
     _update_kernel = _update_parallel = _update_loop
+    _summary_kernel = _summary_loop
