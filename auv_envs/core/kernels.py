@@ -348,8 +348,11 @@ if HAVE_NUMBA:
     observe_serial = _make_observe(False)
     observe_parallel = _make_observe(True)
 
-#: batches with at least this many vehicles use the multi-threaded kernels
-PARALLEL_THRESHOLD = 4096
+#: batches with at least this many vehicles use the multi-threaded kernels: measured on a
+#: 2-core machine (docs/throughput.md, "Threads"), two threads against one run a vector env's
+#: step 1.25-1.5x faster from 256 vehicles up (1.1-1.3x at 64-128, none below), and one thread
+#: on the threaded path costs within 10 % of the serial step from there
+PARALLEL_THRESHOLD = 256
 
 
 def lookup(bank, tables: np.ndarray, path_index: np.ndarray, s: np.ndarray) -> np.ndarray:
