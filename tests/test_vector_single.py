@@ -376,3 +376,42 @@ def _ppo_run():
     model.learn(total_timesteps=2048)
     assert model.num_timesteps >= 2048
     assert len(model.ep_info_buffer) > 0  # episode stats without a VecMonitor
+
+
+@pytest.mark.parametrize("kind", ["single", "formation"])
+def test_reset_rows_reusing_the_buffers_gives_the_same_values(kind) -> None:
+    """``reset_rows(..., reuse_buffers=True)`` (the vector envs' auto-reset) writes the reset
+    envs' observables into the current buffer in place, the same values as the default (a
+    copy), and the next steps agree bit for bit; the default leaves the infos handed out by
+    the last step unchanged."""
+    from auv_envs.tasks.formation import FormationTask
+    from auv_envs.tasks.options import FormationOptions, PipelineFollowingOptions
+    from auv_envs.tasks.pipeline_following import PipelineFollowingTask
+
+    def make():
+        if kind == "single":
+            return PipelineFollowingTask(PipelineFollowingOptions.from_kwargs(), num_envs=6)
+        return FormationTask(FormationOptions.from_kwargs(), num_envs=6)
+
+    tasks = [make(), make()]
+    rng = np.random.default_rng(4)
+    for t in tasks:
+        t.reset(seeds=np.arange(6))
+    if not tasks[0].compiled_rewards:
+        pytest.skip("needs numba")
+    mask = np.array([True, False, False, True, False, True])
+    for k in range(4):
+        a = rng.uniform(-1, 1, tasks[0]._action_shape)
+        outs = [t.step(a) for t in tasks]
+        held = outs[0][4]["cross_track_error"].copy()
+        buf = tasks[1].sim._obs_buffer
+        r0 = tasks[0].reset_rows(np.arange(3) + 10 * k, mask)
+        r1 = tasks[1].reset_rows(np.arange(3) + 10 * k, mask, reuse_buffers=True)
+        assert tasks[1].sim._obs_buffer is buf and tasks[0].sim._obs_buffer is not buf
+        np.testing.assert_array_equal(outs[0][4]["cross_track_error"], held)  # untouched
+        np.testing.assert_array_equal(r0[0], r1[0])
+        for key in ("cross_track_error", "speed", "lost"):
+            np.testing.assert_array_equal(r0[1][key], r1[1][key])
+        np.testing.assert_array_equal(tasks[0].sim._obs_buffer, tasks[1].sim._obs_buffer)
+        for x, y in zip(outs[0][:4], outs[1][:4], strict=True):
+            np.testing.assert_array_equal(x, y)

@@ -235,11 +235,17 @@ class BaseTask:
             self.last_slot_xyz[keep] = slot[keep]
         return obs, infos
 
-    def reset_rows(self, seeds: np.ndarray | None, mask: np.ndarray):
+    def reset_rows(self, seeds: np.ndarray | None, mask: np.ndarray, reuse_buffers: bool = False):
         """Reset the envs of ``mask`` like :meth:`reset` and return ``(obs, infos)`` of those envs
         only (``n = mask.sum()`` rows, in env order): bit for bit the rows of ``reset``'s
         result, with work proportional to ``n`` (the compiled path; the NumPy reference
-        resets through :meth:`reset` and takes the rows). Vector envs auto-reset with it."""
+        resets through :meth:`reset` and takes the rows). Vector envs auto-reset with it.
+
+        ``reuse_buffers=True`` writes the reset envs' observables into the simulator's current
+        observables buffer in place, where the default keeps it and writes a copy of the whole
+        buffer (``(num_envs, n_agents, 14)``): for callers that have copied the infos of the
+        last step (their error and speed arrays are views of that buffer), as the vector envs
+        do. The values are the same either way."""
         mask = np.asarray(mask, dtype=bool)
         rows = np.flatnonzero(mask)
         fast = self.compiled_rewards and self.layout._use_kernel and hasattr(self, "last_terms")
@@ -254,8 +260,8 @@ class BaseTask:
         self._on_reset(mask)
         self.coverage.reset(mask)
         ob = sim.observe_rows(rows)
-        if cached is not None:  # the other envs' observables stay valid: a new buffer with them
-            buf = cached.copy()
+        if cached is not None:  # the other envs' observables stay valid: a buffer with them
+            buf = cached if reuse_buffers else cached.copy()
             buf[rows] = ob
             sim.set_observables_buffer(buf)
         obs = self.layout.build(self.sim, rows=rows, ob=ob)

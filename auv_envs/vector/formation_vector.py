@@ -287,7 +287,8 @@ class FormationVectorEnv:
         if done.any():
             index = np.flatnonzero(done)
             seeds = self._next_seeds(index)
-            reset_obs, _ = self.task.reset_rows(seeds, done)  # work on those rows only
+            # work on those rows only; the infos are copies (_own), the buffers may be reused
+            reset_obs, _ = self.task.reset_rows(seeds, done, reuse_buffers=True)
             reset_obs = self._obs(reset_obs)
             obs = obs.copy()
             obs[index] = reset_obs
