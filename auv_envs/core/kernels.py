@@ -350,9 +350,9 @@ if HAVE_NUMBA:
 
 #: batches with at least this many vehicles use the multi-threaded kernels: measured on a
 #: 2-core machine (docs/throughput.md, "Threads"), two threads against one run a vector env's
-#: step 1.25-1.5x faster from 256 vehicles up (1.1-1.3x at 64-128, none below), and one thread
-#: on the threaded path costs within 10 % of the serial step from there
-PARALLEL_THRESHOLD = 256
+#: step 1.5-1.7x faster from 1024 vehicles up (1.25-1.3x at 256-512, where a busy second core
+#: costs more than that), and one thread on the threaded path costs within 10 % of serial
+PARALLEL_THRESHOLD = 1024
 
 
 def lookup(bank, tables: np.ndarray, path_index: np.ndarray, s: np.ndarray) -> np.ndarray:
