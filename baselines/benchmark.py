@@ -177,7 +177,7 @@ CI_FIELDS = tuple(f"{k}_{s}" for k in HEADLINE for s in ("ci_low", "ci_high", "i
 CSV_FIELDS = ("scenario", "split", "env", "policy", "episodes", "rank",
               *(m for m, _, _ in METRICS), *CI_FIELDS, "wall_s")  # fmt: skip
 AGGREGATE_FIELDS = ("split", "policy", "scenarios", "score_iqm", "score_ci_low", "score_ci_high",
-                    "score_mean")  # fmt: skip
+                    "score_mean", "better", "tie", "worse", "failed_frac")  # fmt: skip
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -248,6 +248,7 @@ def resolve_config(raw: dict[str, Any], args: argparse.Namespace | None = None) 
         raise ValueError("'scenarios' must be a non-empty list of {name, env, options}")
     names: set[str] = set()
     out["scenarios"] = []
+    not_quick: set[str] = set()
     for k, sc in enumerate(scenarios):
         where = f"scenarios[{k}]"
         sc, name = check_scenario_entry(where, sc, SCENARIO_KEYS, names)
@@ -269,6 +270,7 @@ def resolve_config(raw: dict[str, Any], args: argparse.Namespace | None = None) 
         if not isinstance(in_quick, bool):
             raise ValueError(f"{where} ({name}).quick must be true or false, got {in_quick!r}")
         if out["quick"]["enabled"] and not in_quick:
+            not_quick.add(name)
             continue
         episodes = sc.get("episodes", out["episodes"])
         if out["quick"]["enabled"] or (args is not None and args.episodes is not None):
@@ -283,6 +285,12 @@ def resolve_config(raw: dict[str, Any], args: argparse.Namespace | None = None) 
         unknown = sorted(set(args.scenarios) - names)
         if unknown:
             raise ValueError(f"--scenarios: unknown scenario(s) {unknown}; known: {sorted(names)}")
+        left_out = sorted(set(args.scenarios) & not_quick)
+        if left_out:
+            raise ValueError(
+                f"--scenarios: {left_out} are marked quick: false (left out of --quick: full "
+                f"length only); run them without --quick"
+            )
         out["scenarios"] = [s for s in out["scenarios"] if s["name"] in args.scenarios]
     return out
 
@@ -629,13 +637,15 @@ def aggregate_table(
     failed an episode on one of them (in ``rows``) is marked :data:`FAIL_MARK`."""
     failed = {r["policy"] for r in rows or [] if r.get("split") == split
               and float(r.get("failed_frac", 0.0) or 0.0) > 0}  # fmt: skip
-    head = ["policy", "scenarios", "score IQM [95 % CI]", "score mean"]
+    head = ["policy", "scenarios", "score IQM [95 % CI]", "score mean",
+            "better / tie / worse", "failed episodes"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for a in sorted((a for a in agg if a["split"] == split), key=lambda a: a["score_iqm"]):
         name = f"{a['policy']} {FAIL_MARK}" if a["policy"] in failed else a["policy"]
         lines.append(
             f"| {name} | {a['scenarios']} | {a['score_iqm']:.3g} "
-            f"[{a['score_ci_low']:.3g}, {a['score_ci_high']:.3g}] | {a['score_mean']:.3g} |"
+            f"[{a['score_ci_low']:.3g}, {a['score_ci_high']:.3g}] | {a['score_mean']:.3g} "
+            f"| {a['better']} / {a['tie']} / {a['worse']} | {a['failed_frac']:.0%} |"
         )
     return "\n".join(lines)
 
@@ -899,6 +909,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     workers = default_workers() if args.workers is None else args.workers
     workers = check_min_int("--workers", workers, 1)
+    if workers > default_workers():
+        raise ValueError(
+            f"--workers must be in 1..{default_workers()} (the CPUs this process may use; each "
+            f"worker holds its own policies and episodes), got {workers}"
+        )
     out = check_out_dir(args.out)
     cfg = resolve_config(load_yaml(args.config), args)
     check_scenarios(cfg)

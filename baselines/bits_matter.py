@@ -69,8 +69,10 @@ def table(config: Path, episodes: int, periods: list[float] | None, length: floa
     """``(markdown table, rows)``: one row per ``bits_`` scenario, ``(name, steady (P,))``."""
     if episodes < 1:
         raise ValueError(f"--episodes must be an integer >= 1, got {episodes}")
-    cfg = load_yaml(config)
-    all_p = sorted(float(p) for p in cfg["periodic"]["periods_s"])
+    from baselines.pareto import resolve_config  # the Pareto config's checks
+
+    cfg = resolve_config(load_yaml(config))
+    all_p = sorted(float(p) for p in cfg["periods_s"])
     default = {all_p[0], 120.0, all_p[-1]}
     if math.isfinite(slowest_usable(all_p)):
         default.add(slowest_usable(all_p))

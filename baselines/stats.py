@@ -40,6 +40,7 @@ __all__ = [
     "N_RESAMPLES",
     "RANK_RTOL",
     "RESOLUTION_M",
+    "verdict",
     "aggregate_scores",
     "bootstrap_ci",
     "interval_ranks",
@@ -138,13 +139,41 @@ def interval_ranks(
     return ranks
 
 
-def _reference(rows: list[dict[str, Any]], baselines: set[str], metric: str) -> float:
-    """The best (smallest) mean ``metric`` of the tuned baselines of one scenario's rows, else
-    of all its baselines; NaN when none flew it."""
+def _reference(rows: list[dict[str, Any]], baselines: set[str], metric: str):
+    """The row of the best (smallest mean ``metric``) tuned baseline of one scenario's rows,
+    else of all its baselines; None when none flew it."""
     cands = [r for r in rows if r["policy"] in baselines and math.isfinite(float(r[metric]))]
     tuned = [r for r in cands if r["policy"].endswith("_tuned")]
     pool = tuned or cands
-    return min(float(r[metric]) for r in pool) if pool else math.nan
+    return min(pool, key=lambda r: float(r[metric])) if pool else None
+
+
+def _interval(r: dict[str, Any], metric: str, resolution: float) -> tuple[float, float]:
+    """``(low, high)`` of a row's 95 % interval of ``metric`` floored at ``resolution`` (the
+    mean for both when the row has none: one deterministic episode)."""
+    v = float(r[metric])
+    lo, hi = (float(r.get(f"{metric}_ci_{k}", math.nan)) for k in ("low", "high"))
+    lo, hi = (lo, hi) if math.isfinite(lo) and math.isfinite(hi) else (v, v)
+    return max(lo, resolution), max(hi, resolution)
+
+
+def verdict(
+    row: dict[str, Any],
+    reference: dict[str, Any],
+    metric: str,
+    resolution: float = RESOLUTION_M,
+    rtol: float = RANK_RTOL,
+) -> str:
+    """``"better"`` / ``"worse"`` when ``row``'s interval of ``metric`` lies entirely below /
+    above ``reference``'s by more than ``rtol`` (both floored at ``resolution``, as the ranks),
+    else ``"tie"``."""
+    lo, hi = _interval(row, metric, resolution)
+    ref_lo, ref_hi = _interval(reference, metric, resolution)
+    if hi < ref_lo * (1.0 - rtol):
+        return "better"
+    if lo > ref_hi * (1.0 + rtol):
+        return "worse"
+    return "tie"
 
 
 def aggregate_scores(
@@ -156,28 +185,39 @@ def aggregate_scores(
 ) -> list[dict[str, Any]]:
     """Per split and policy, the IQM over scenarios of ``metric / best baseline's metric``
     (module docstring) with its bootstrap interval over scenarios: rows ``{split, policy,
-    scenarios, score_iqm, score_ci_low, score_ci_high, score_mean}``. ``metric_of``: the
+    scenarios, score_iqm, score_ci_low, score_ci_high, score_mean, better, tie, worse,
+    failed_frac}``: ``better`` / ``tie`` / ``worse`` count the scenarios by :func:`verdict`
+    against the best tuned baseline's row, ``failed_frac`` is the mean over the scenarios of
+    the share of failed episodes. ``metric_of``: the
     headline metric per env (e.g. ``{"pipeline": "steady_abs_y_e_m", "formation":
     "steady_abs_delta_s_m"}``); ``baselines``: the names of the hand-designed policies."""
     by_scenario: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         by_scenario.setdefault(r["scenario"], []).append(r)
     scores: dict[tuple[str, str], list[float]] = {}
+    counts: dict[tuple[str, str], dict[str, int]] = {}
+    failed: dict[tuple[str, str], list[float]] = {}
     for mine in by_scenario.values():
         metric = metric_of[mine[0]["env"]]
-        ref = _reference(mine, baselines, metric)
-        if not math.isfinite(ref):
+        ref_row = _reference(mine, baselines, metric)
+        if ref_row is None:
             continue
+        ref = float(ref_row[metric])
         for r in mine:
             v = float(r[metric])
             if math.isfinite(v):
-                score = max(v, resolution) / max(ref, resolution)
-                scores.setdefault((r["split"], r["policy"]), []).append(score)
+                key = (r["split"], r["policy"])
+                scores.setdefault(key, []).append(max(v, resolution) / max(ref, resolution))
+                tally = counts.setdefault(key, {"better": 0, "tie": 0, "worse": 0})
+                tally[verdict(r, ref_row, metric, resolution)] += 1
+                failed.setdefault(key, []).append(float(r.get("failed_frac", 0.0) or 0.0))
     out = []
     for (split, policy), s in sorted(scores.items()):
         lo, hi = bootstrap_ci(s, seed=seed, statistic="iqm")
         out.append(
             {"split": split, "policy": policy, "scenarios": len(s), "score_iqm": iqm(s),
-             "score_ci_low": lo, "score_ci_high": hi, "score_mean": float(np.mean(s))}
+             "score_ci_low": lo, "score_ci_high": hi, "score_mean": float(np.mean(s)),
+             **counts[(split, policy)],
+             "failed_frac": float(np.mean(failed[(split, policy)]))}
         )  # fmt: skip
     return out

@@ -208,3 +208,26 @@ def test_a_policy_that_failed_an_episode_is_marked_in_every_table():
                   benchmark.aggregate_table(agg, "heldout", rows)):  # fmt: skip
         assert f"| ppo {mark} |" in table and f"ilos {mark}" not in table
     assert "0.5 [0.4, 0.6]" in benchmark.headline_table(rows)
+
+
+def test_better_tie_worse_counts_follow_the_intervals():
+    """The aggregate counts a scenario better / worse only where the policy's 95 % interval
+    lies below / above the best tuned baseline's (floored at 1 cm, 1 % tolerance)."""
+
+    def r(policy, scenario, mean, lo, hi, failed=0.0):
+        out = _row(policy, lo, hi, scenario, mean=mean)
+        out["failed_frac"] = failed
+        return out
+
+    rows = [
+        r("ilos_tuned", "a", 0.20, 0.18, 0.22), r("ppo", "a", 0.10, 0.08, 0.12),  # better
+        r("ilos_tuned", "b", 0.20, 0.18, 0.22), r("ppo", "b", 0.21, 0.15, 0.30),  # tie
+        r("ilos_tuned", "c", 0.20, 0.18, 0.22), r("ppo", "c", 0.50, 0.40, 0.60, 0.5),  # worse
+        r("ilos_tuned", "d", 1e-6, 1e-6, 1e-6), r("ppo", "d", 5e-3, 4e-3, 6e-3),  # tie < 1 cm
+    ]  # fmt: skip
+    metric = {"pipeline": "steady_abs_y_e_m"}
+    agg = {a["policy"]: a for a in stats.aggregate_scores(rows, {"ilos_tuned"}, metric)}
+    assert (agg["ppo"]["better"], agg["ppo"]["tie"], agg["ppo"]["worse"]) == (1, 2, 1)
+    assert agg["ppo"]["failed_frac"] == pytest.approx(0.125)
+    assert (agg["ilos_tuned"]["better"], agg["ilos_tuned"]["worse"]) == (0, 0)
+    assert stats.verdict(rows[1], rows[0], "steady_abs_y_e_m") == "better"

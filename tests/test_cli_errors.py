@@ -403,3 +403,14 @@ def test_controllability_beyond_bound_restores_the_bound(monkeypatch, capsys):
     argv = ["dt", "--dt", "0.9", "--vehicle-model", "dynamic", "--beyond-bound"]
     assert run_main(controllability.main, argv) == 0
     assert seen == [0.9] and config.MAX_DYNAMIC_DT_S == bound
+
+
+def test_benchmark_refuses_more_workers_than_cpus_and_quick_false_scenarios(tmp_path, capsys):
+    """``--workers`` beyond the usable CPUs, and a ``quick: false`` scenario named with
+    ``--quick``, are one-line errors (they started hundreds of processes / ran nothing)."""
+    out = str(tmp_path / "o")
+    assert run_main(benchmark.main, ["--quick", "--runs", "--workers", "999", "--out", out]) == 2
+    one_error_line(capsys, "--workers must be in 1..")
+    argv = ["--quick", "--runs", "--scenarios", "formation_bits_stops_nanomodem", "--out", out]
+    assert run_main(benchmark.main, argv) == 2
+    one_error_line(capsys, "marked quick: false")
