@@ -97,6 +97,7 @@ from baselines.config_files import (
     write_rows_csv,
 )
 from baselines.env_factory import make_task
+from baselines.stats import FAIL_MARK
 
 TOP_KEYS = {
     "episodes",
@@ -171,8 +172,6 @@ HEADLINE = (
 )
 #: the metric a scenario ranks its policies by, and the aggregate score's, per env
 RANK_METRIC = {"pipeline": "steady_abs_y_e_m", "formation": "steady_abs_delta_s_m"}
-#: marks a policy that failed an episode (lost, collided or grounded) in every table
-FAIL_MARK = "†"
 CI_FIELDS = tuple(f"{k}_{s}" for k in HEADLINE for s in ("ci_low", "ci_high", "iqm"))
 CSV_FIELDS = ("scenario", "split", "env", "policy", "episodes", "rank",
               *(m for m, _, _ in METRICS), *CI_FIELDS, "wall_s")  # fmt: skip

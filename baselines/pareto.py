@@ -59,6 +59,7 @@ from baselines.config_files import (
     write_rows_csv,
 )
 from baselines.evaluation import bits_per_second, fleet_bits_per_second
+from baselines.stats import FAIL_MARK
 
 __all__ = ["bits_per_second", "fleet_bits_per_second", "main", "pareto_front"]
 
@@ -69,8 +70,8 @@ SCENARIO_KEYS = {"name", "options", "episodes", "quick"}
 GATE_KEYS = {"model", "setting", "options", "name"}
 QUICK_KEYS = {"episode_length_s", "episodes", "periods_s", "thresholds_m"}
 CSV_FIELDS = ("scenario", "policy", "setting", "fleet_bits_per_s", "mean_abs_delta_s_m",
-              "final_abs_delta_s_m", "steady_abs_delta_s_m", "messages_per_s", "episodes",
-              "wall_s")  # fmt: skip
+              "final_abs_delta_s_m", "steady_abs_delta_s_m", "messages_per_s", "failed_frac",
+              "episodes", "wall_s")  # fmt: skip
 
 
 def parse_args(argv: list[str] | None = None):
@@ -306,6 +307,7 @@ def run_job(job: Job, seed: int) -> dict[str, Any]:
         "final_abs_delta_s_m": m["final_abs_delta_s_m"],
         "steady_abs_delta_s_m": m["steady_abs_delta_s_m"],
         "messages_per_s": bps / packet,
+        "failed_frac": m["failed_frac"],
         "episodes": n,
         "wall_s": time.perf_counter() - t0,
     }
@@ -400,8 +402,10 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
             "final \\|Delta s\\| (m)", "steady \\|Delta s\\| (m)"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
+        failed = float(r.get("failed_frac", 0.0) or 0.0) > 0  # a failed episode: the mark
+        policy = f"{r['policy']} {FAIL_MARK}" if failed else r["policy"]
         lines.append(
-            f"| {r['scenario']} | {r['policy']} | {r['setting']} | {r['fleet_bits_per_s']:.3g} | "
+            f"| {r['scenario']} | {policy} | {r['setting']} | {r['fleet_bits_per_s']:.3g} | "
             f"{r['mean_abs_delta_s_m']:.3g} | {r['final_abs_delta_s_m']:.3g} | "
             f"{r['steady_abs_delta_s_m']:.3g} |"
         )

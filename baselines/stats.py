@@ -39,6 +39,7 @@ __all__ = [
     "CONFIDENCE",
     "N_RESAMPLES",
     "RANK_RTOL",
+    "FAIL_MARK",
     "RESOLUTION_M",
     "verdict",
     "aggregate_scores",
@@ -52,6 +53,8 @@ CONFIDENCE = 0.95
 N_RESAMPLES = 2000
 #: errors (m) below this count as this in ranks and scores: 1 cm, below an AUV's navigation
 RESOLUTION_M = 0.01
+#: the mark of a policy that failed an episode (a vehicle lost, grounded or collided) in tables
+FAIL_MARK = "\u2020"
 #: two intervals separate when one's upper end is below the other's lower end by more than this
 #: share of the latter
 RANK_RTOL = 0.01

@@ -103,3 +103,17 @@ def test_help_and_missing_out(capsys) -> None:
     assert "--quick" in capsys.readouterr().out
     assert run_main(pareto.main, []) == 2
     assert capsys.readouterr().err.startswith("error: ")
+
+
+def test_a_policy_that_failed_an_episode_is_marked_in_the_pareto_table():
+    from baselines import pareto
+    from baselines.stats import FAIL_MARK
+
+    def row(policy, failed):
+        return {"scenario": "s", "policy": policy, "setting": "1 s", "fleet_bits_per_s": 32.0,
+                "mean_abs_delta_s_m": 0.3, "final_abs_delta_s_m": 0.01,
+                "steady_abs_delta_s_m": 0.02, "failed_frac": failed}  # fmt: skip
+
+    table = pareto.markdown_table([row("gate", 0.25), row("analytic_event", 0.0)])
+    assert f"| gate {FAIL_MARK} |" in table and f"analytic_event {FAIL_MARK}" not in table
+    assert "failed_frac" in pareto.CSV_FIELDS
