@@ -430,6 +430,18 @@ def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
     return specs
 
 
+def with_tuned_gains(cfg: dict[str, Any]) -> dict[str, Any]:
+    """``cfg`` with, when it flies the tuned baselines, the tuned gains files' contents under
+    ``tuned_gains`` (``{analytic, ilos, event}``): the saved results name the gains they were
+    flown with, whatever ``baselines/configs/tuned/`` holds later."""
+    if not cfg.get("tuned", True):
+        return cfg
+    from baselines.tune import POLICIES, TUNED_DIR
+
+    files = {n: TUNED_DIR / f"{n}.yaml" for n in POLICIES}
+    return {**cfg, "tuned_gains": {n: load_yaml(f) for n, f in files.items() if f.is_file()}}
+
+
 def tuned_specs() -> list[PolicySpec]:
     """``analytic_tuned``, ``ilos_tuned`` and (formation) ``analytic_event_tuned``: the
     baselines with the gains shipped in ``baselines/configs/tuned/`` (:mod:`baselines.tune`)."""
@@ -923,7 +935,7 @@ def main(argv: list[str] | None = None) -> int:
 
     agg = aggregate_scores(rows, baseline_names(specs), RANK_METRIC, seed=cfg["seed"])
     out.mkdir(parents=True, exist_ok=True)
-    save_yaml(cfg, out / "config.yaml")
+    save_yaml(with_tuned_gains(cfg), out / "config.yaml")
     write_rows_csv(rows, CSV_FIELDS, out / "results.csv")
     write_rows_csv(agg, AGGREGATE_FIELDS, out / "aggregate.csv")
     write_markdown(cfg, rows, notes, out / "results.md", agg)

@@ -170,6 +170,11 @@ def test_quick_benchmark_fills_every_column(tmp_path):
     assert {a["split"] for a in agg} == {"train", "heldout"}
     resolved = yaml.safe_load((out / "config.yaml").read_text())
     assert resolved["quick"]["enabled"] is True
+    if resolved.get("tuned", True):  # the results name the tuned gains they were flown with
+        from baselines.tune import TUNED_DIR
+
+        ilos = yaml.safe_load((TUNED_DIR / "ilos.yaml").read_text())
+        assert resolved["tuned_gains"]["ilos"]["gains"] == ilos["gains"]
 
 
 def test_quick_benchmark_with_the_shipped_models_fills_every_column(tmp_path):
