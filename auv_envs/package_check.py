@@ -69,12 +69,32 @@ def _clash(name: str, where) -> ImportError:
 def require_imported_own() -> None:
     """``ImportError`` (as :func:`require_own_packages`') when a package of
     :data:`OWN_PACKAGES` already imported is not the project's (no ``__project__ ==
-    "auv_envs"``: the project's packages set it before any import); imports nothing and reads no
-    file."""
+    "auv_envs"``: the project's packages set it before any import) while one of the project's
+    own modules was imported under it (the mixed state an editable install gives:
+    ``baselines`` from another distribution, ``baselines.benchmark`` from this project). A
+    foreign ``train`` or ``agents`` module that nothing of the project's sits under is left
+    alone: a user's own module of that name does not stop ``import auv_envs``. Imports
+    nothing and reads no file."""
+    root = Path(__file__).resolve().parents[1]
     for name in OWN_PACKAGES:
         mod = sys.modules.get(name)
         if mod is None or getattr(mod, "__project__", None) == "auv_envs":
             continue
+        ours = [m for key, m in list(sys.modules.items()) if key.startswith(name + ".")
+                and _inside(getattr(m, "__file__", None), root / name)]  # fmt: skip
+        if not ours:
+            continue
         file = getattr(mod, "__file__", None)
         where = Path(file).parent if file else next(iter(getattr(mod, "__path__", [])), name)
         raise _clash(name, where)
+
+
+def _inside(file: str | None, folder: Path) -> bool:
+    """Whether ``file`` lies in ``folder``."""
+    if not file:
+        return False
+    try:
+        Path(file).resolve().relative_to(folder.resolve())
+    except ValueError:
+        return False
+    return True

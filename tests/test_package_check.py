@@ -63,15 +63,30 @@ def test_the_error_as_a_function(tmp_path, monkeypatch):
     assert e.value.name == "train" and e.value.path == str(tmp_path / "train")
 
 
-@pytest.mark.parametrize("name", ["agents", "baselines"])
-def test_a_shadowing_package_imported_first_is_caught_by_auv_envs(tmp_path, name):
-    """A shadowing package cannot check itself; the project's code it reaches imports auv_envs,
-    which checks the packages already imported (as README's ``import agents, auv_envs``)."""
-    proc = _run_with_impostor(tmp_path, name, f"import {name}, auv_envs")
-    assert proc.returncode != 0
-    last = proc.stderr.strip().splitlines()[-1]
-    assert last.startswith("ImportError: the package"), proc.stderr[-2000:]
-    assert f"{name!r} found at {tmp_path / name}" in last
+def test_the_mixed_state_is_caught_and_a_users_own_module_is_not(tmp_path, monkeypatch):
+    """A shadowing package cannot check itself; ``auv_envs`` (which the project's modules
+    import) catches the project's module imported under another distribution's package, and
+    leaves a user's own ``train`` module alone."""
+    import types
+
+    from auv_envs.package_check import require_imported_own
+
+    foreign = types.ModuleType("baselines")
+    foreign.__file__ = str(tmp_path / "baselines" / "__init__.py")
+    ours = types.ModuleType("baselines.benchmark")
+    ours.__file__ = str(ROOT / "baselines" / "benchmark.py")
+    monkeypatch.setitem(sys.modules, "baselines", foreign)
+    monkeypatch.setitem(sys.modules, "baselines.benchmark", ours)
+    with pytest.raises(ImportError, match=rf"'baselines' found at {tmp_path / 'baselines'}"):
+        require_imported_own()
+    monkeypatch.delitem(sys.modules, "baselines.benchmark")
+    require_imported_own()  # a foreign package alone: nothing of ours under it
+    user = types.ModuleType("train")
+    user.__file__ = str(tmp_path / "train.py")
+    monkeypatch.setitem(sys.modules, "train", user)
+    for key in [k for k in sys.modules if k.startswith("train.")]:
+        monkeypatch.delitem(sys.modules, key)
+    require_imported_own()
 
 
 def test_the_projects_own_packages_pass_auv_envs_check():
