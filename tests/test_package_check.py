@@ -75,6 +75,8 @@ def test_the_mixed_state_is_caught_and_a_users_own_module_is_not(tmp_path, monke
     foreign.__file__ = str(tmp_path / "baselines" / "__init__.py")
     ours = types.ModuleType("baselines.benchmark")
     ours.__file__ = str(ROOT / "baselines" / "benchmark.py")
+    for key in [k for k in sys.modules if k.startswith("baselines.")]:  # the suite's own
+        monkeypatch.delitem(sys.modules, key)
     monkeypatch.setitem(sys.modules, "baselines", foreign)
     monkeypatch.setitem(sys.modules, "baselines.benchmark", ours)
     with pytest.raises(ImportError, match=rf"'baselines' found at {tmp_path / 'baselines'}"):
