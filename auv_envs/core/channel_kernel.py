@@ -24,6 +24,14 @@ except ImportError:  # pragma: no cover - numba is optional
 
 _channel_kernel = _airtime_kernel = None
 _NO_DRAWS = np.empty((0, 0, 0, 1))  # the draws of loss model "none"
+#: the fates of a link's packet (:func:`_link_fate`)
+FATE_OK, FATE_LOST, FATE_DARK = 0, 1, 2
+#: the SNR sum's order of operations (:func:`_link_fate`'s ``snr_order``): the paper link's
+#: ``(sl_minus_nl - tl - thr)`` (``channel.py``'s NumPy step) and the airtime mode's
+#: ``(sl - tl - nl - thr)`` (``channel_links.snr_db``); each is its reference's order, so the
+#: kernels match them bit for bit (floating-point sums depend on the order)
+SNR_PAPER, SNR_AIRTIME = 0, 1
+
 if _numba is not None:
 
     @_numba.njit(cache=True, nogil=True)
@@ -54,13 +62,52 @@ if _numba is not None:
         return not (draws[ei, s, r, 1] < (prm[14] if bad else prm[13]))
 
     @_numba.njit(cache=True, nogil=True)
+    def _link_fate(ei, s, r, pos, t0, code, prm, draws, ge_state, snr_order, sl, nl, tail,
+                   dark_on, dark_start, dark_end):  # fmt: skip
+        """The shared part of a packet on link (ei, s, r) sent at ``t0``: its range, arrival
+        and whether it survives the loss model and the blackout. Returns ``(arrival, fate)``:
+        ``arrival = t0 + range / c_sound`` (``t0`` without delay), and the fate
+        :data:`FATE_DARK` (the time ``arrival + tail`` lies in ``[dark_start, dark_end)``),
+        :data:`FATE_LOST` (the loss model dropped it) or :data:`FATE_OK`. The loss model
+        (``code``: 0 none, 1 Bernoulli ``1 - prm[6]``, 2 SNR, 3 Gilbert-Elliott) is applied
+        first, so a Gilbert-Elliott chain advances even for a packet lost to the blackout, as
+        in the NumPy steps. SNR (``code`` 2): ``tl = 20 log10(max(range, 1)) + alpha range /
+        1000`` and ``z = (sl - tl - thr) / width`` (``snr_order`` :data:`SNR_PAPER`, ``sl``
+        then being SL - NL) or ``z = (sl - tl - nl - thr) / width`` (:data:`SNR_AIRTIME`),
+        ``p_ok = (1 + tanh(z / 2)) / 2``."""
+        c_sound, delay_on = prm[4], prm[5]
+        dx = pos[ei, s, 0] - pos[ei, r, 0]
+        dy = pos[ei, s, 1] - pos[ei, r, 1]
+        dz = pos[ei, s, 2] - pos[ei, r, 2]
+        rng_m = math.sqrt(dx * dx + dy * dy + dz * dz)
+        arrival = t0 + rng_m / c_sound if delay_on != 0.0 else t0
+        ok = True
+        if code == 3:
+            ok = _ge_survives(ei, s, r, draws, prm, ge_state)
+        elif code != 0:
+            if code == 1:
+                p_ok = 1.0 - prm[6]
+            else:
+                alpha, thr, width = prm[8], prm[9], prm[10]
+                tl = 20.0 * math.log10(max(rng_m, 1.0)) + alpha * rng_m / 1000.0
+                if snr_order == SNR_PAPER:
+                    z = (sl - tl - thr) / width
+                else:
+                    z = (sl - tl - nl - thr) / width
+                p_ok = 0.5 * (1.0 + math.tanh(0.5 * z))
+            ok = draws[ei, s, r, 0] < p_ok
+        at = arrival + tail
+        if dark_on and at >= dark_start and at < dark_end:
+            return arrival, FATE_DARK
+        return arrival, FATE_OK if ok else FATE_LOST
+
+    @_numba.njit(cache=True, nogil=True)
     def _channel_kernel_impl(t, dt, pos, tx, decoded, draws, code, prm, tokens, bits_sent,
                              dropped, sent_count, dropped_count, bits_total, pv, ptx, parr, lv,
                              lrx, ltx, delivered, dcount, lost, overwritten, ge_state,
                              dark_lost):  # fmt: skip
         bw, cap, bits, rtol = prm[0], prm[1], prm[2], prm[3]
-        c_sound, delay_on, p_loss = prm[4], prm[5], prm[6]
-        sl_minus_nl, alpha, thr, width = prm[7], prm[8], prm[9], prm[10]
+        sl_minus_nl = prm[7]
         dark_start, dark_end = prm[16], prm[17]
         dark_on = dark_end > dark_start
         E, V = tokens.shape[0], tokens.shape[1]
@@ -86,26 +133,13 @@ if _numba is not None:
                 for r in range(V):
                     if r == s:
                         continue
-                    dx = pos[ei, s, 0] - pos[ei, r, 0]
-                    dy = pos[ei, s, 1] - pos[ei, r, 1]
-                    dz = pos[ei, s, 2] - pos[ei, r, 2]
-                    rng_m = math.sqrt(dx * dx + dy * dy + dz * dz)
-                    arrival = t[ei] + rng_m / c_sound if delay_on != 0.0 else t[ei]
-                    ok = True
-                    if code == 3:
-                        ok = _ge_survives(ei, s, r, draws, prm, ge_state)
-                    elif code != 0:
-                        if code == 1:
-                            p_ok = 1.0 - p_loss
-                        else:
-                            tl = 20.0 * math.log10(max(rng_m, 1.0)) + alpha * rng_m / 1000.0
-                            z = (sl_minus_nl - tl - thr) / width
-                            p_ok = 0.5 * (1.0 + math.tanh(0.5 * z))
-                        ok = draws[ei, s, r, 0] < p_ok
-                    if dark_on and arrival >= dark_start and arrival < dark_end:
+                    arrival, fate = _link_fate(ei, s, r, pos, t[ei], code, prm, draws, ge_state,
+                                               SNR_PAPER, sl_minus_nl, 0.0, 0.0, dark_on,
+                                               dark_start, dark_end)  # fmt: skip
+                    if fate == FATE_DARK:
                         dark_lost[ei, s, r] += 1
                         continue
-                    if not ok:
+                    if fate == FATE_LOST:
                         lost[ei, s, r] += 1
                         continue
                     if math.isfinite(parr[ei, s, r]):
@@ -129,8 +163,6 @@ if _numba is not None:
         (_, aprm, busy_now, busy_count, tx_start, tx_end, collided, hd_lost, iv, itx, irs, ire,
          iocc, idec) = air  # fmt: skip
         bw, cap, bits, rtol = prm[0], prm[1], prm[2], prm[3]
-        c_sound, delay_on, p_loss = prm[4], prm[5], prm[6]
-        alpha, thr, width = prm[8], prm[9], prm[10]
         dark_start, dark_end = prm[16], prm[17]
         dark_on = dark_end > dark_start
         airtime, eps, half_duplex, collisions = aprm[0], aprm[1], aprm[2] != 0.0, aprm[3] != 0.0
@@ -178,28 +210,14 @@ if _numba is not None:
                 for r in range(V):
                     if r == s:
                         continue
-                    dx = pos[ei, s, 0] - pos[ei, r, 0]
-                    dy = pos[ei, s, 1] - pos[ei, r, 1]
-                    dz = pos[ei, s, 2] - pos[ei, r, 2]
-                    rng_m = math.sqrt(dx * dx + dy * dy + dz * dz)
-                    delay = rng_m / c_sound if delay_on != 0.0 else 0.0
-                    rx_start = te + delay
+                    rx_start, fate = _link_fate(ei, s, r, pos, te, code, prm, draws, ge_state,
+                                                SNR_AIRTIME, sl, nl, airtime, dark_on,
+                                                dark_start, dark_end)  # fmt: skip
                     rx_end = rx_start + airtime
-                    ok = True
-                    if code == 3:
-                        ok = _ge_survives(ei, s, r, draws, prm, ge_state)
-                    elif code != 0:
-                        if code == 1:
-                            p_ok = 1.0 - p_loss
-                        else:  # channel_links.snr_db's order of operations
-                            tl = 20.0 * math.log10(max(rng_m, 1.0)) + alpha * rng_m / 1000.0
-                            z = (sl - tl - nl - thr) / width
-                            p_ok = 0.5 * (1.0 + math.tanh(0.5 * z))
-                        ok = draws[ei, s, r, 0] < p_ok
-                    if dark_on and rx_end >= dark_start and rx_end < dark_end:
+                    if fate == FATE_DARK:
                         dark_lost[ei, s, r] += 1
                         continue
-                    if not ok:
+                    if fate == FATE_LOST:
                         lost[ei, s, r] += 1
                         continue
                     decodable = True
