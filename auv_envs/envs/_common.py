@@ -140,46 +140,83 @@ def coverage_columns(infos: dict, num_envs: int) -> list[np.ndarray]:
 
 
 def infos_per_agent(
-    infos: dict, term_names: tuple[str, ...], terms: np.ndarray, names, indices, env_index: int = 0
+    infos: dict,
+    term_names: tuple[str, ...],
+    terms: np.ndarray,
+    names,
+    indices,
+    env_index: int = 0,
+    extra: dict | None = None,
 ) -> dict:
     """``{agent: {key: value}}`` of env ``env_index`` from batched task infos: flat, the same
     keys for every agent at every step, every value a NumPy scalar.
 
-    Keys: the task's per-agent infos (:func:`task_info_keys`; float64 in SI units, the flags of
-    :data:`BOOL_INFO_KEYS` ``np.bool_``), ``reward_term_<name>`` (float64, the unweighted
-    reward terms, ``terms (num_envs, n_agents, n_terms)`` in ``term_names`` order) and
-    :data:`COVERAGE_INFO_KEYS` (float64, 0 but on the step that ends the episode).
-    NumPy scalars (not Python floats) because TorchRL's info reader needs a ``dtype``; float64
-    is a subclass of ``float``.
+    Keys, in this order: the task's per-agent float infos (:func:`task_info_keys`; float64 in
+    SI units), ``reward_term_<name>`` (float64, the unweighted reward terms, ``terms
+    (num_envs, n_agents, n_terms)`` in ``term_names`` order), :data:`COVERAGE_INFO_KEYS`
+    (float64, 0 but on the step that ends the episode), the flags of :data:`BOOL_INFO_KEYS`
+    (``np.bool_``), then ``extra`` (the same value for every agent). NumPy scalars (not Python
+    floats) because TorchRL's info reader needs a ``dtype``; float64 is a subclass of ``float``.
+
+    Cost: two array gathers (one per dtype) and, per agent, a copy of a prebuilt dict of the
+    keys updated from one row of each block (NumPy scalars are immutable, so the coverage
+    zeros are one shared ``np.float64(0.0)``).
     """
-    plan_key = (tuple(infos), term_names)
-    plan = _PLANS.get(plan_key)
-    if plan is None:  # the same keys at every step: the layout is worked out once
-        fkeys, bkeys = task_info_keys(infos, term_names)
-        fnames = fkeys + [REWARD_TERM_PREFIX + n for n in term_names] + list(COVERAGE_INFO_KEYS)
-        plan = _PLANS[plan_key] = (fkeys, bkeys, fnames)
-    fkeys, bkeys, fnames = plan
+    plan = _plan(infos, term_names)
     e = env_index
-    V = terms.shape[1]
-    cols = [np.array([infos[k][e] for k in fkeys]).T, terms[e]]  # (V, keys) blocks
-    if "coverage" in infos:
-        E = terms.shape[0]
-        cols.append(np.broadcast_to(np.array([c[e] for c in coverage_columns(infos, E)]), (V,
-                                    len(COVERAGE_INFO_KEYS))))  # fmt: skip
-    else:  # coverage_columns' zeros
-        cols.append(np.zeros((V, len(COVERAGE_INFO_KEYS))))
-    fblock = np.concatenate(cols, axis=1, dtype=np.float64)
-    bblock = np.array([infos[k][e] for k in bkeys], dtype=bool).T  # (V, bool keys)
+    single = terms.shape[0] == 1
+    # (n float keys + n_terms, V) and (n bool keys, V): one gather each
+    if single:
+        task_f = np.array([infos[k] for k in plan.fkeys], dtype=np.float64)[:, 0]
+        flags = np.array([infos[k] for k in plan.bkeys], dtype=bool)[:, 0]
+    else:
+        task_f = np.array([infos[k][e] for k in plan.fkeys], dtype=np.float64)
+        flags = np.array([infos[k][e] for k in plan.bkeys], dtype=bool)
+    fblock = np.concatenate((task_f.T, terms[e]), axis=1)
+    bblock = flags.T
+    template = plan.template
+    cov = infos.get("coverage")
+    if cov is not None:  # coverage_columns' values (NaN as 0) of env e
+        template = template.copy()
+        vals = np.nan_to_num(np.array([cov[k][e] for k in SUMMARY_KEYS], dtype=np.float64))
+        template.update(zip(COVERAGE_INFO_KEYS, vals, strict=True))
+    if extra:
+        template = template.copy() if cov is None else template
+        template.update(extra)
+    fnames, bkeys = plan.fnames, plan.bkeys
     out = {}
     for name, i in zip(names, indices, strict=True):
-        row = dict(zip(fnames, fblock[i], strict=True))
+        row = template.copy()
+        row.update(zip(fnames, fblock[i], strict=True))
         row.update(zip(bkeys, bblock[i], strict=True))
         out[name] = row
     return out
 
 
-#: infos_per_agent's (float keys, bool keys, float names) per (task info keys, term names)
-_PLANS: dict[tuple, tuple[list[str], list[str], list[str]]] = {}
+class _InfoPlan:
+    """The per-agent info layout of one set of task info keys (worked out once)."""
+
+    __slots__ = ("bkeys", "fkeys", "fnames", "template")
+
+    def __init__(self, infos: dict, term_names: tuple[str, ...]):
+        self.fkeys, self.bkeys = task_info_keys(infos, term_names)
+        self.fnames = self.fkeys + [REWARD_TERM_PREFIX + n for n in term_names]
+        keys = self.fnames + list(COVERAGE_INFO_KEYS) + self.bkeys
+        self.template = dict.fromkeys(keys, _ZERO)  # every key in order, coverage zeros set
+
+
+def _plan(infos: dict, term_names: tuple[str, ...]) -> _InfoPlan:
+    key = (tuple(infos), term_names)
+    plan = _PLANS.get(key)
+    if plan is None:  # the same keys at (nearly) every step: the layout is worked out once
+        plan = _PLANS[key] = _InfoPlan(infos, term_names)
+    return plan
+
+
+#: the shared coverage zero of the per-agent infos
+_ZERO = np.float64(0.0)
+#: infos_per_agent's layouts per (task info keys, term names)
+_PLANS: dict[tuple, _InfoPlan] = {}
 
 
 class RenderMixin:

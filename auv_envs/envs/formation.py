@@ -188,12 +188,8 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         self._render_reset()
         if self.render_mode == "human":
             self.render()
-        names = self.possible_agents
         obs = self._obs(obs)
-        return (
-            {a: obs[0, i] for i, a in enumerate(names)},
-            self._agent_infos(infos),
-        )
+        return dict(zip(self.possible_agents, obs[0], strict=True)), self._agent_infos(infos)
 
     def step(self, actions: dict):
         if not self.agents:
@@ -210,21 +206,23 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
                 f"unknown: {unknown}, missing: {missing}"
             )
         buf = self._actions
-        for a, i in self._index.items():
-            act = as_float_array(actions[a], f"action of {a!r}")
-            if act.shape != self._act_shape:
-                raise ValueError(
-                    f"action of {a!r} must have shape {self._act_shape}, got {act.shape}"
-                )
+        shape = self._act_shape
+        for i, a in enumerate(self._index):
+            act = actions[a]
+            # the common case (a float array of the right shape) is cast into the buffer as
+            # as_float_array would; anything else takes the full check
+            if type(act) is not np.ndarray or act.dtype.kind != "f" or act.shape != shape:
+                act = as_float_array(act, f"action of {a!r}")
+                if act.shape != shape:
+                    raise ValueError(f"action of {a!r} must have shape {shape}, got {act.shape}")
             buf[0, i] = act
         obs, rewards, terminated, truncated, infos = self.task.step(buf)
         names = self.possible_agents
         obs = self._obs(obs)
-        r = rewards[0].tolist()
         term, trunc = bool(terminated[0]), bool(truncated[0])
         out = (
-            {a: obs[0, i] for i, a in enumerate(names)},
-            dict(zip(names, r, strict=True)),
+            dict(zip(names, obs[0], strict=True)),
+            dict(zip(names, rewards[0].tolist(), strict=True)),
             dict.fromkeys(names, term),
             dict.fromkeys(names, trunc),
             self._agent_infos(infos),
@@ -235,12 +233,12 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         return out
 
     def _agent_infos(self, infos: dict) -> dict:
+        # leader_agent: the leader's index in possible_agents (the same scalar for every agent)
+        task = self.task
+        leader = {"leader_agent": np.int64(task.leader[0])}
         names = self.possible_agents
-        out = infos_per_agent(infos, self.task.term_names, self.task.last_terms, names, self._all)
-        leader = np.int64(self.task.leader[0])  # the leader's name: possible_agents[leader]
-        for row in out.values():
-            row["leader_agent"] = leader
-        return out
+        return infos_per_agent(infos, task.term_names, task.last_terms, names, self._all,
+                               extra=leader)  # fmt: skip
 
     def state(self) -> np.ndarray:
         """Global state (all vehicles' states and errors), see ``BaseTask.state``."""
