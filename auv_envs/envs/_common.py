@@ -158,22 +158,20 @@ def infos_per_agent(
     (``np.bool_``), then ``extra`` (the same value for every agent). NumPy scalars (not Python
     floats) because TorchRL's info reader needs a ``dtype``; float64 is a subclass of ``float``.
 
-    Cost: two array gathers (one per dtype) and, per agent, a copy of a prebuilt dict of the
-    keys updated from one row of each block (NumPy scalars are immutable, so the coverage
+    Cost: two concatenations (one per dtype) and, per agent, a copy of a prebuilt dict of the
+    keys updated from one column of each block (NumPy scalars are immutable, so the coverage
     zeros are one shared ``np.float64(0.0)``).
     """
     plan = _plan(infos, term_names)
     e = env_index
-    single = terms.shape[0] == 1
-    # (n float keys + n_terms, V) and (n bool keys, V): one gather each
-    if single:
-        task_f = np.array([infos[k] for k in plan.fkeys], dtype=np.float64)[:, 0]
-        flags = np.array([infos[k] for k in plan.bkeys], dtype=bool)[:, 0]
+    # (n float keys + n_terms, V) and (n bool keys, V): one concatenation each
+    if terms.shape[0] == 1:
+        fblock = np.concatenate([infos[k] for k in plan.fkeys] + [terms[0].T], dtype=np.float64)
+        bblock = np.concatenate([infos[k] for k in plan.bkeys], dtype=bool)
     else:
-        task_f = np.array([infos[k][e] for k in plan.fkeys], dtype=np.float64)
-        flags = np.array([infos[k][e] for k in plan.bkeys], dtype=bool)
-    fblock = np.concatenate((task_f.T, terms[e]), axis=1)
-    bblock = flags.T
+        fblock = np.concatenate([infos[k][e : e + 1] for k in plan.fkeys] + [terms[e].T],
+                                dtype=np.float64)  # fmt: skip
+        bblock = np.concatenate([infos[k][e : e + 1] for k in plan.bkeys], dtype=bool)
     template = plan.template
     cov = infos.get("coverage")
     if cov is not None:  # coverage_columns' values (NaN as 0) of env e
@@ -187,8 +185,8 @@ def infos_per_agent(
     out = {}
     for name, i in zip(names, indices, strict=True):
         row = template.copy()
-        row.update(zip(fnames, fblock[i], strict=True))
-        row.update(zip(bkeys, bblock[i], strict=True))
+        row.update(zip(fnames, fblock[:, i], strict=True))
+        row.update(zip(bkeys, bblock[:, i], strict=True))
         out[name] = row
     return out
 
