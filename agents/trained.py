@@ -167,6 +167,27 @@ def observation_options_of(config_or_run: dict[str, Any] | str | Path) -> dict[s
     return {k: options[k] for k in OBSERVATION_OPTIONS if k in options}
 
 
+def policy_options_of(config_or_run: dict[str, Any] | str | Path) -> dict[str, Any]:
+    """The env options a model flies with on any scenario: its observation options
+    (:func:`observation_options_of`) and, for the follower env kinds, whether its followers'
+    transmit gates are obeyed (``follower_transmit``, the kind's default
+    :data:`auv_envs.tasks.options.FOLLOWER_KIND_DEFAULTS` when its config does not say:
+    masked), so that a benchmark scenario flies a model's followers as it was trained."""
+    from auv_envs.tasks.options import FOLLOWER_KIND_DEFAULTS
+
+    config = config_or_run
+    if not isinstance(config, dict):
+        _, path = resolve_run_paths(config_or_run)
+        config = safe_load(path.read_text()) or {}
+    out = observation_options_of(config)
+    env = config.get("env") or {}
+    follower_kind = _KIND_BASE.get(env.get("kind")) in ("formation_follower", "formation_shared")
+    defaults = FOLLOWER_KIND_DEFAULTS if follower_kind else {}
+    options = env.get("options") or {}
+    out.update({k: options.get(k, v) for k, v in defaults.items()})
+    return out
+
+
 def _is_pettingzoo(env) -> bool:
     import gymnasium
 

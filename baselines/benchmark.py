@@ -335,7 +335,8 @@ class PolicySpec:
     env: str | None = None
     #: env options the policy needs on top of the scenario's (a trained model's observation
     #: options, :data:`auv_envs.tasks.options.OBSERVATION_OPTIONS`: they change what it sees,
-    #: not the episode)
+    #: not the episode; and a follower model's ``follower_transmit``:
+    #: :func:`agents.trained.policy_options_of`)
     options: dict[str, Any] = field(default_factory=dict)
     #: the vehicle actuation it flies (a scenario's ``actuation`` option, ``"full"`` when
     #: unset); None: every
@@ -398,7 +399,7 @@ def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
         torch.set_num_threads(1)  # small nets, small batches: threads only contend (2-3x slower)
     for run in cfg["runs"]:
         from agents.rllib_policy import RLlibPolicy, is_rllib_run
-        from agents.trained import TrainedPolicy, observation_options_of, resolve_run_paths
+        from agents.trained import TrainedPolicy, policy_options_of, resolve_run_paths
 
         if is_rllib_run(run):  # train.train_rllib: config.yaml (trainer: rllib) + checkpoint/
             import importlib.util
@@ -423,7 +424,7 @@ def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
                 name,
                 lambda task, p=model_path: TrainedPolicy.load(p, task, device=cfg["device"]),
                 RUN_ENV[kind],
-                observation_options_of(run_cfg),
+                policy_options_of(run_cfg),
                 trained=True,
             )
         )

@@ -123,7 +123,9 @@ def make_eval_task(kind: str, num_envs: int, options: Mapping[str, Any]):
     if kind == "formation_follower":
         return FormationFollowerTask(check_env_options("formation_follower", options), num_envs)
     if kind in ("formation_shared", "formation", "leader_gate"):
-        return FormationTask(check_env_options("formation_shared", options), num_envs)
+        # the options already hold the kind's defaults (``split_residual``); a benchmark
+        # scenario (``"formation"``) and a leader gate's env take none
+        return FormationTask(check_env_options("leader_gate", options), num_envs)
     raise ValueError(f"unknown env kind {kind!r}")
 
 

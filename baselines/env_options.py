@@ -7,6 +7,9 @@ benchmark share.
 * the residual kinds (``pipeline_residual``, ``formation_residual``, :data:`RESIDUAL_BASE`)
   carry their :class:`agents.residual.ResidualSpec` in ``options['residual']``
   (:func:`split_residual`);
+* the follower env kinds mask the followers' transmit gates unless the config says otherwise
+  (:data:`KIND_DEFAULTS`: ``follower_transmit: false``, filled in by :func:`split_residual`, so
+  every env a config builds, for training and evaluation, has it);
 * :func:`resolve_device` checks that a torch device exists here (SB3 itself falls back to the
   CPU silently).
 
@@ -18,7 +21,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from auv_envs.tasks.options import FOLLOWER_KIND_DEFAULTS
+
 __all__ = [
+    "KIND_DEFAULTS",
     "RESIDUAL_BASE",
     "available_devices",
     "check_env_options",
@@ -29,6 +35,14 @@ __all__ = [
 
 #: the residual env kinds and the kind whose env (and options) each one wraps
 RESIDUAL_BASE = {"pipeline_residual": "pipeline", "formation_residual": "formation_shared"}
+#: env options an env kind sets unless its config gives them (the residual kinds take their
+#: base kind's): the followers of the follower kinds send nothing (their transmit gates are
+#: masked, :class:`auv_envs.tasks.FormationOptions`'s ``follower_transmit``); a config that
+#: lets them transmit says ``follower_transmit: true``
+KIND_DEFAULTS: dict[str, dict[str, Any]] = {
+    "formation_follower": FOLLOWER_KIND_DEFAULTS,
+    "formation_shared": FOLLOWER_KIND_DEFAULTS,
+}
 
 
 def options_class(kind: str) -> type:
@@ -50,8 +64,9 @@ def options_class(kind: str) -> type:
 def split_residual(kind: str, options: Mapping[str, Any]):
     """``(env options without 'residual', ResidualSpec or None)``: the spec of a residual kind
     (``options['residual']``, defaults where absent); ``ValueError`` for a ``residual`` key on
-    another kind."""
-    opts = dict(options)
+    another kind. The options have the kind's :data:`KIND_DEFAULTS` where they do not give
+    them."""
+    opts = {**KIND_DEFAULTS.get(RESIDUAL_BASE.get(kind, kind), {}), **options}
     raw = opts.pop("residual", None)
     if kind not in RESIDUAL_BASE:
         if raw is not None:

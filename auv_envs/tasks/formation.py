@@ -6,7 +6,9 @@ its age, and its lane). Actions (:mod:`auv_envs.tasks.actions`): motion componen
 transmit gate (``transmit_gate=True``), then the message (``message_mode="learned"``).
 
 Transmission. An agent requests a broadcast when its gate is ``> 0`` (with ``transmit_gate=
-False``: the leader always, the followers never), and only at the steps allowed by
+False``: the leading vehicle always, the others never; with ``follower_transmit=False`` the
+followers' gates are ignored and that no-gate rule applies to them, the leader's gate is
+obeyed), and only at the steps allowed by
 ``broadcast_period_s`` (every step by default; ``1.0``: once per second, at t = 0, 1, 2, ... s).
 The channel then charges the sender's token bucket (a request over budget is not sent), applies
 the loss model and the range delay. The message carries the sender's generalised along-path
@@ -75,6 +77,8 @@ class FormationTask(BaseTask):
         self._leader_only = np.zeros((self.num_envs, V), dtype=bool)
         self._leader_only[:, 0] = True
         self._gate = self.action_map.gate_index
+        #: the followers' gates masked (``follower_transmit=False``)
+        self._mask_followers = self._gate is not None and not options.follower_transmit
         self._msg = self.action_map.message_index
         self._pipe_psi0 = self.sim.pipeline_bank.psi_start
         self._alt = np.asarray(options.sim.altitudes_m, dtype=float)
@@ -128,6 +132,10 @@ class FormationTask(BaseTask):
     def _transmit(self, a: np.ndarray):
         if self._gate is not None:
             tx = a[..., self._gate] > 0.0
+            if self._mask_followers:  # a follower sends only while it leads (no-gate rule)
+                tx[:, 1:] = False
+                took = np.flatnonzero(self.leader > 0)
+                tx[took, self.leader[took]] = True
         else:  # no gate: the leading vehicle always transmits, the others never
             tx = np.zeros_like(self._leader_only)
             tx[np.arange(self.num_envs), self.leader] = True

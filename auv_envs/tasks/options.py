@@ -48,7 +48,11 @@ Formation keywords: ``n_followers``; ``lateral_offsets_m``, ``altitudes_m``,
 NAME``), or a ``ChannelConfig``; see
 :mod:`auv_envs.core.modem`; the default is :func:`default_channel`, the paper's scenario with
 range delay); ``message_mode`` (``"arc_length"`` | ``"learned"``);
-``transmit_gate`` (bool); ``broadcast_period_s`` (None = every step); ``collision_distance_m``
+``transmit_gate`` (bool); ``follower_transmit`` (bool, default True in ``formation_v0`` and
+``FormationFollower-v0``, False in the training configs' follower env kinds: with False every
+follower's gate component is ignored, so a follower sends nothing unless it has taken the lead
+after a leader failure, when it always sends; the action space keeps its shape);
+``broadcast_period_s`` (None = every step); ``collision_distance_m``
 (default 2 m), ``near_miss_distance_m`` (5 m, where the ``separation`` penalty starts),
 ``terminate_on_collision`` (True); ``leader_failure_time`` (s, None = never),
 ``leader_failure_mode`` (``"stop"`` | ``"silent"``), ``leader_timeout_s`` (the message age
@@ -105,6 +109,10 @@ DEFAULT_PREVIEW_M = (5.0, 10.0, 20.0, 40.0)
 #: options that change only what agents observe, never the simulated episode: a trained model's
 #: values of them are applied to an evaluation scenario (``baselines.benchmark``)
 OBSERVATION_OPTIONS = ("curvature_preview_m", "fine_error_scale_m")
+#: env options of the training configs' follower env kinds (``formation_follower``,
+#: ``formation_shared`` and ``formation_residual``: ``train.config``) where a config does not
+#: give them: the followers' transmit gates are masked, so they send nothing
+FOLLOWER_KIND_DEFAULTS = {"follower_transmit": False}
 #: Default start of the single env: near the start of the pipeline, randomised at every reset.
 SINGLE_START = StartConfig(
     positions_m=None,
@@ -417,6 +425,13 @@ class FormationOptions(_TaskOptions):
             ``"learned"``: it carries the agent's message action component in [-1, 1].
         transmit_gate: every agent's action has a gate component, it transmits when ``> 0``;
             ``False``: no gate, the leader always transmits and the followers never.
+        follower_transmit: ``True`` (default): every agent's gate is obeyed; ``False``: the
+            followers' gates are masked: a follower's gate component is ignored (the action
+            space keeps its shape), it never transmits while vehicle 0 leads, and always
+            transmits once it has taken the lead after a leader failure (the no-gate rule, as
+            ``transmit_gate=False``); the leader's gate is obeyed. The training configs'
+            follower env kinds (``formation_follower``, ``formation_shared``,
+            ``formation_residual``) default to ``False`` (``baselines.env_options``).
         broadcast_period_s: ``None``: an agent may transmit every step; a multiple of ``dt_s``:
             only at the steps where ``t`` is a multiple of it (``1.0``: the 1 Hz broadcast).
             Requests at other steps are not sent (and cost nothing).
@@ -427,6 +442,7 @@ class FormationOptions(_TaskOptions):
     reward_weights: FormationRewardWeights = field(default_factory=FormationRewardWeights)
     message_mode: str = "arc_length"
     transmit_gate: bool = True
+    follower_transmit: bool = True
     broadcast_period_s: float | None = None
     collision_distance_m: float = 2.0
     near_miss_distance_m: float = 5.0

@@ -3,6 +3,7 @@ env:
   mirror_lanes: true
   leader_variant: paper
   options:
+    follower_transmit: true
     fine_error_scale_m: 0.5
     pipeline: paper
     episode_length_s: 300.0
