@@ -119,7 +119,10 @@ def test_policy_options_carry_the_mask():
 @pytest.mark.parametrize(
     "kw",
     [
-        {"follower_transmit": False, "channel": {"loss_model": "bernoulli", "loss_probability": 0.2}},
+        {
+            "follower_transmit": False,
+            "channel": {"loss_model": "bernoulli", "loss_probability": 0.3},
+        },
         {"follower_transmit": False, "leader_failure_time": 1.0, "leader_timeout_s": 2.0},
         {"follower_transmit": False, "channel": "nanomodem", "n_followers": 3},
     ],

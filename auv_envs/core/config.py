@@ -287,16 +287,19 @@ class SimConfig:
         """Raise when the current's speed exceeds :attr:`current_speed_bound_mps`; the message
         names what the user gave: ``speed_mps`` (``short_form``: the constant-current short
         form), ``mean_speed_mps`` (a constant Gauss-Markov current) or ``mean_speed_mps + 2
-        speed_std_mps`` capped at ``max_speed_mps`` (a varying one)."""
+        speed_std_mps`` capped at ``max_speed_mps`` (a varying one); with a random mean
+        (``mean_speed_range_mps``) the top of its range stands for ``mean_speed_mps``."""
         c = self.current
         if not c.enabled:
             return
-        top = c.mean_speed_mps
+        top = c.top_mean_speed_mps
         what = "current.speed_mps" if short_form else "current.mean_speed_mps"
+        if c.mean_speed_range_mps is not None:
+            what = "current.mean_speed_range_mps[1]"
         cap = ""
         if c.speed_std_mps > 0.0:
-            top = min(c.max_speed_mps, c.mean_speed_mps + CURRENT_SPEED_SIGMAS * c.speed_std_mps)
-            what = f"current.mean_speed_mps + {CURRENT_SPEED_SIGMAS:g} current.speed_std_mps"
+            top = min(c.max_speed_mps, top + CURRENT_SPEED_SIGMAS * c.speed_std_mps)
+            what = f"{what} + {CURRENT_SPEED_SIGMAS:g} current.speed_std_mps"
             cap = ", capped at current.max_speed_mps"
         bound = self.current_speed_bound_mps
         if top > bound * (1.0 + 1e-12):

@@ -27,6 +27,13 @@ zero-std current is exactly constant and deterministic.
 The ``current=`` option takes either the Gauss-Markov keys (the fields of
 :class:`CurrentConfig`) or the short form of a constant current, exactly
 ``{"speed_mps": V, "direction_rad": beta}`` (:func:`current_config_from_spec`).
+
+Random means per episode (domain randomisation): ``mean_speed_range_mps = [lo, hi]`` draws each
+env's mean speed uniformly in ``[lo, hi]`` m/s at every reset, ``mean_direction_range_rad =
+[lo, hi]`` its mean direction uniformly in ``[lo, hi)`` rad (``[0, 2 pi]``: any direction); the
+process then runs about the drawn means (constant with zero standard deviations, Gauss-Markov
+otherwise). The two uniforms are one draw of the env's stream at reset (speed first), before the
+stationary normals, so a batch reproduces single envs and both backends bit for bit.
 """
 
 from __future__ import annotations
@@ -65,6 +72,12 @@ class CurrentConfig:
         max_speed_mps: upper saturation of the speed (m/s), >= min_speed_mps.
         mean_direction_rad: mean direction the water flows toward (rad, CCW from +x).
         direction_std_rad: stationary standard deviation of the direction process (rad), >= 0.
+        mean_speed_range_mps: None (the mean is ``mean_speed_mps``) or ``(lo, hi)``: each
+            episode's mean speed uniform in ``[lo, hi]`` m/s, within ``[min_speed_mps,
+            max_speed_mps]`` (``mean_speed_mps`` must then stay at its default 0).
+        mean_direction_range_rad: None (the mean is ``mean_direction_rad``) or ``(lo, hi)``
+            with ``lo <= hi <= lo + 2 pi``: each episode's mean direction uniform in ``[lo,
+            hi)`` rad (``mean_direction_rad`` must then stay at its default 0).
     """
 
     mean_speed_mps: float = 0.0
@@ -74,6 +87,8 @@ class CurrentConfig:
     max_speed_mps: float = 1.0
     mean_direction_rad: float = 0.0
     direction_std_rad: float = 0.0
+    mean_speed_range_mps: tuple[float, float] | None = None
+    mean_direction_range_rad: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         coerce_fields(self)
@@ -111,11 +126,54 @@ class CurrentConfig:
                 f"[{self.min_speed_mps!r}, {self.max_speed_mps!r}] m/s, "
                 f"got {self.mean_speed_mps!r}"
             )
+        self._check_ranges()
+
+    def _check_ranges(self) -> None:
+        """Validate and store the random-mean ranges as float pairs."""
+        for name, mean in (("mean_speed_range_mps", "mean_speed_mps"),
+                           ("mean_direction_range_rad", "mean_direction_rad")):  # fmt: skip
+            value = getattr(self, name)
+            if value is None:
+                continue
+            pair = _pair(f"CurrentConfig.{name}", value)
+            if getattr(self, mean) != 0.0:
+                raise ValueError(
+                    f"CurrentConfig: give {mean} or {name} (drawn per episode), not both"
+                )
+            object.__setattr__(self, name, pair)
+        lo_hi = self.mean_speed_range_mps
+        if lo_hi is not None and not self.min_speed_mps <= lo_hi[0] <= lo_hi[1] <= (
+            self.max_speed_mps
+        ):
+            raise ValueError(
+                "CurrentConfig.mean_speed_range_mps must be [lo, hi] with min_speed_mps <= lo "
+                f"<= hi <= max_speed_mps ([{self.min_speed_mps!r}, {self.max_speed_mps!r}] "
+                f"m/s; raise max_speed_mps for a faster range), got {list(lo_hi)}"
+            )
+        lo_hi = self.mean_direction_range_rad
+        if lo_hi is not None and not lo_hi[0] <= lo_hi[1] <= lo_hi[0] + 2.0 * math.pi + 1e-9:
+            raise ValueError(
+                "CurrentConfig.mean_direction_range_rad must be [lo, hi] (rad) with lo <= hi "
+                f"<= lo + 2 pi ([0, 6.2832]: any direction), got {list(lo_hi)}"
+            )
+
+    @property
+    def top_mean_speed_mps(self) -> float:
+        """The largest mean speed an episode can draw (m/s): ``mean_speed_mps`` or the top of
+        ``mean_speed_range_mps``."""
+        r = self.mean_speed_range_mps
+        return self.mean_speed_mps if r is None else r[1]
+
+    @property
+    def randomized(self) -> bool:
+        """True when the means are drawn per episode (a speed or direction range is set)."""
+        return self.mean_speed_range_mps is not None or self.mean_direction_range_rad is not None
 
     @property
     def enabled(self) -> bool:
-        """True when the current is not identically zero (nonzero mean speed or speed std)."""
-        return self.mean_speed_mps != 0.0 or self.speed_std_mps != 0.0
+        """True when the current is not identically zero (nonzero mean speed or speed std, or a
+        speed range above 0)."""
+        return self.top_mean_speed_mps != 0.0 or self.speed_std_mps != 0.0
 
     @property
     def mu(self) -> float:
@@ -126,6 +184,13 @@ class CurrentConfig:
     def from_spec(cls, spec: Mapping[str, Any], name: str = "current") -> CurrentConfig:
         """:func:`current_config_from_spec` (a mapping of either form)."""
         return current_config_from_spec(spec, name)
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    """``value`` as two finite floats ``(lo, hi)``, or an error naming ``name``."""
+    if isinstance(value, (str, bytes, Mapping)) or np.ndim(value) != 1 or len(value) != 2:
+        raise OptionTypeError(f"{name} must be a pair [lo, hi] of numbers, got {value!r}")
+    return (check_finite(f"{name}[0]", value[0]), check_finite(f"{name}[1]", value[1]))
 
 
 #: the keys of the short form of a constant current: speed (m/s), direction it flows toward
@@ -185,7 +250,7 @@ def current_config_from_spec(
 
 def gauss_markov_step(
     x: np.ndarray,
-    mean: float,
+    mean: float | np.ndarray,
     std: float,
     mu: float,
     dt: float,
@@ -211,6 +276,8 @@ class OceanCurrent:
     State arrays (float64, shape ``(num_envs,)``):
         speed: current speed V_c (m/s), always within ``[min_speed_mps, max_speed_mps]``.
         direction: direction the water flows toward, beta_c (rad, CCW from +x), unwrapped.
+        mean_speed, mean_direction: each env's means (the config's, or drawn at its reset from
+            the config's ranges).
 
     Before the first :meth:`reset` the state sits at the configured means.
     """
@@ -222,6 +289,8 @@ class OceanCurrent:
         self.num_envs = int(num_envs)
         self.speed = np.full(self.num_envs, config.mean_speed_mps, dtype=np.float64)
         self.direction = np.full(self.num_envs, config.mean_direction_rad, dtype=np.float64)
+        self.mean_speed = self.speed.copy()
+        self.mean_direction = self.direction.copy()
         #: a current with zero std never changes after reset: its velocity is computed once
         self._constant = config.speed_std_mps == 0.0 and config.direction_std_rad == 0.0
         self._velocity: np.ndarray | None = None
@@ -232,9 +301,10 @@ class OceanCurrent:
     def reset(self, mask: np.ndarray | None, rng: np.random.Generator) -> None:
         """Redraw the state of the selected envs from the stationary distribution.
 
-        Speed ~ N(mean_speed_mps, speed_std_mps) clipped to the saturation range, direction ~
-        N(mean_direction_rad, direction_std_rad). ``mask`` is a boolean array ``(num_envs,)``;
-        ``None`` resets every env. Components with zero std are set to their mean without drawing.
+        With ranges, the env's means first (one uniform draw: speed, then direction). Speed ~
+        N(mean speed, speed_std_mps) clipped to the saturation range, direction ~ N(mean
+        direction, direction_std_rad). ``mask`` is a boolean array ``(num_envs,)``; ``None``
+        resets every env. Components with zero std are set to their mean without drawing.
         """
         cfg = self.config
         idx = (
@@ -246,9 +316,22 @@ class OceanCurrent:
         if n == 0:
             return
         speed = np.full(n, cfg.mean_speed_mps)
+        direction = np.full(n, cfg.mean_direction_rad)
+        if cfg.randomized:
+            ranges = [r for r in (cfg.mean_speed_range_mps, cfg.mean_direction_range_rad) if r]
+            u = rng.random((n, len(ranges)))
+            k = 0
+            if cfg.mean_speed_range_mps is not None:
+                lo, hi = cfg.mean_speed_range_mps
+                speed = np.minimum(lo + (hi - lo) * u[:, 0], hi)
+                k = 1
+            if cfg.mean_direction_range_rad is not None:
+                lo, hi = cfg.mean_direction_range_rad
+                direction = lo + (hi - lo) * u[:, k]
+            self.mean_speed[idx] = speed
+            self.mean_direction[idx] = direction
         if cfg.speed_std_mps > 0.0:
             speed = speed + cfg.speed_std_mps * rng.standard_normal(n)
-        direction = np.full(n, cfg.mean_direction_rad)
         if cfg.direction_std_rad > 0.0:
             direction = direction + cfg.direction_std_rad * rng.standard_normal(n)
         self.speed[idx] = self._saturate(speed)
@@ -264,14 +347,14 @@ class OceanCurrent:
             return
         mu = cfg.mu
         self._velocity = None
-        if cfg.speed_std_mps > 0.0 or np.any(self.speed != cfg.mean_speed_mps):
-            speed = gauss_markov_step(
-                self.speed, cfg.mean_speed_mps, cfg.speed_std_mps, mu, dt, rng
-            )
+        mean_speed = self.mean_speed if cfg.randomized else cfg.mean_speed_mps
+        mean_dir = self.mean_direction if cfg.randomized else cfg.mean_direction_rad
+        if cfg.speed_std_mps > 0.0 or np.any(self.speed != mean_speed):
+            speed = gauss_markov_step(self.speed, mean_speed, cfg.speed_std_mps, mu, dt, rng)
             self.speed = self._saturate(speed)
-        if cfg.direction_std_rad > 0.0 or np.any(self.direction != cfg.mean_direction_rad):
+        if cfg.direction_std_rad > 0.0 or np.any(self.direction != mean_dir):
             self.direction = gauss_markov_step(
-                self.direction, cfg.mean_direction_rad, cfg.direction_std_rad, mu, dt, rng
+                self.direction, mean_dir, cfg.direction_std_rad, mu, dt, rng
             )
 
     def velocity(self) -> np.ndarray:
