@@ -27,6 +27,7 @@ from auv_envs.core.current import CurrentConfig, current_config_from_spec
 from auv_envs.core.geometry import PathTable
 from auv_envs.core.integrators import INTEGRATORS
 from auv_envs.core.modem import channel_config_from_spec
+from auv_envs.core.random_pipelines import is_random_pipeline, random_pipeline_spec
 from auv_envs.core.seabed import SeabedConfig, seabed_config_from_spec
 from auv_envs.core.validation import (
     OptionTypeError,
@@ -95,6 +96,14 @@ class StartConfig:
     ``arc_length_m`` along the pipeline, heading along its path) or an (n_vehicles, 3) tuple
     of (x, y, depth) in metres. Randomisation (uniform, half-widths): ``position_noise_m``
     horizontally (each axis), ``heading_noise_rad``, ``speed_noise_mps``.
+
+    ``arc_length_range_m`` (slot starts only, ``positions_m=None``): None (the leader starts at
+    ``arc_length_m``), ``(lo, hi)`` (its start arc length drawn per episode uniformly in
+    ``[lo, hi]`` m, ``0 <= lo <= hi`` below the shortest pipeline's length) or ``"random"``
+    (anywhere along the episode's pipeline that leaves the fleet a mission: uniform in
+    ``[max(0, max l0), L - START_END_MARGIN_M]`` for a pipeline of length ``L``;
+    :func:`auv_envs.core.world.start_arc_bounds`). One uniform draw of the env's stream per
+    reset, after the start noise.
     """
 
     positions_m: tuple[tuple[float, float, float], ...] | None = PAPER_INITIAL_POSITIONS_M
@@ -104,9 +113,11 @@ class StartConfig:
     position_noise_m: float = 0.0
     heading_noise_rad: float = 0.0
     speed_noise_mps: float = 0.0
+    arc_length_range_m: tuple[float, float] | str | None = None
 
     def __post_init__(self) -> None:
         coerce_fields(self, "start")
+        self._check_arc_range()
         if self.positions_m is not None:
             rows = self.positions_m
             if isinstance(rows, (str, bytes)) or np.ndim(rows) != 2 or np.shape(rows)[1] != 3:
@@ -137,6 +148,28 @@ class StartConfig:
         check_range("start.heading_noise_rad", self.heading_noise_rad, 0.0, math.pi)
         check_range("start.speed_noise_mps", self.speed_noise_mps, 0.0, unit="m/s")
 
+    def _check_arc_range(self) -> None:
+        r = self.arc_length_range_m
+        if r is None:
+            return
+        name = "start.arc_length_range_m (start_arc_length_m)"
+        if self.positions_m is not None:
+            raise ValueError(
+                f"{name} = {r!r} draws where the fleet starts along the pipeline, in its "
+                "formation slots: it needs start.positions_m = None (give start={'positions_m': "
+                "None}), not fixed start positions"
+            )
+        if isinstance(r, str):
+            if r != "random":
+                raise ValueError(f"{name} must be None, 'random' or [lo, hi] (m), got {r!r}")
+            return
+        if isinstance(r, (bytes, Mapping)) or np.ndim(r) != 1 or len(r) != 2:
+            raise OptionTypeError(f"{name} must be None, 'random' or [lo, hi] (m), got {r!r}")
+        lo, hi = (check_finite(f"{name}[{i}]", v) for i, v in enumerate(r))
+        if not 0.0 <= lo <= hi:
+            raise ValueError(f"{name} must be [lo, hi] with 0 <= lo <= hi (m), got {[lo, hi]}")
+        object.__setattr__(self, "arc_length_range_m", (lo, hi))
+
 
 @dataclass(frozen=True)
 class SimConfig:
@@ -144,7 +177,10 @@ class SimConfig:
 
     Attributes:
         pipeline: built-in name, (N, 2)/(N, 3) waypoints (m) or a PathTable; or a list of these
-            (``pipelines``) to draw one per environment at each reset.
+            (``pipelines``) to draw one per environment at each reset; or a bank of random
+            pipelines, ``"random_curvature"`` / ``{"kind": "random_curvature", ...}``
+            (:mod:`auv_envs.core.random_pipelines`), built into its tables here (``pipelines``,
+            drawn per episode; a bank of one: ``pipeline``).
         lateral_offsets_m: signed offset of each vehicle's path from the pipeline (m, + left);
             entry 0 is the leader (normally 0).
         altitudes_m: height of each vehicle's path above the pipeline (m).
@@ -276,6 +312,30 @@ class SimConfig:
             if isinstance(self.pipelines, (str, PathTable)) or len(self.pipelines) == 0:
                 raise ValueError("pipelines must be None or a non-empty list of pipeline specs")
             object.__setattr__(self, "pipelines", tuple(self.pipelines))
+        self._expand_random_pipelines()
+
+    def _expand_random_pipelines(self) -> None:
+        """Build the banks of random pipelines (``"random_curvature"``,
+        :mod:`auv_envs.core.random_pipelines`) into their tables: ``pipeline`` one (a bank of
+        one pipeline) or ``pipelines`` the bank's tables; a bank inside ``pipelines`` adds its
+        tables there. Each bank's curvature bound is checked against the lateral offsets."""
+        specs = self.pipeline_specs
+        if not any(is_random_pipeline(p) for p in specs):
+            return
+        tables: list[Any] = []
+        for spec in specs:
+            if not is_random_pipeline(spec):
+                tables.append(spec)
+                continue
+            bank = random_pipeline_spec(spec)
+            bank.check_offsets(self.lateral_offsets_m)
+            tables.extend(bank.build(self.table_spacing_m))
+        if len(tables) == 1:
+            object.__setattr__(self, "pipeline", tables[0])
+            object.__setattr__(self, "pipelines", None)
+        else:
+            object.__setattr__(self, "pipeline", tables[0])
+            object.__setattr__(self, "pipelines", tuple(tables))
 
     @property
     def current_speed_bound_mps(self) -> float:

@@ -61,7 +61,7 @@ from auv_envs.core.seabed import apply_profile
 from auv_envs.core.validation import check_num_envs
 from auv_envs.core.vehicles import VehicleModel, make_model
 from auv_envs.core.vehicles.heave import heave_acceleration
-from auv_envs.core.world import check_in_water
+from auv_envs.core.world import check_in_water, start_arc_bounds
 
 
 @dataclass
@@ -144,6 +144,8 @@ class Simulator:
         self.pipelines, self.paths = build_paths(config)
         self.bank = PathBank(self.paths)
         self.pipeline_bank = PathBank(self.pipelines)
+        #: (lo, hi) per pipeline of a start arc length drawn per episode, or None
+        self._start_arc = start_arc_bounds(config, self.pipelines)
         self._integrate = get_integrator(config.integrator)
         E, V = self.num_envs, self.n_vehicles
         self.lateral_offsets = np.asarray(config.lateral_offsets_m)
@@ -242,6 +244,15 @@ class Simulator:
         if start.positions_m is not None:
             pos = np.broadcast_to(np.asarray(start.positions_m), (n, V, 3)).copy()
             heading = np.broadcast_to(np.asarray(start.headings_rad, dtype=float), (n, V)).copy()
+        elif self._start_arc is not None:  # the leader's start arc length drawn per episode
+            lo, hi = self._start_arc[0][pipe], self._start_arc[1][pipe]
+            s0 = np.minimum(lo + (hi - lo) * self.rng.uniform((), rows), hi)
+            sigma = s0[:, None] - self.along_track_offsets  # (n, V) leader-path arc lengths
+            psi = self._lookup(self.pipeline_bank, np.repeat(pipe[:, None], V, axis=1), sigma)[3]
+            s_own = sigma - self.lateral_offsets * (psi - self.pipeline_bank.psi_start[pipe, None])
+            pt = self._lookup(self.bank, pidx, s_own)
+            pos = np.moveaxis(pt[:3], 0, -1).copy()
+            heading = pt[3] + np.asarray(start.headings_rad, dtype=float)
         else:
             sigma = start.arc_length_m - self.along_track_offsets  # leader-path arc length
             s_own = sigma - self.lateral_offsets * (

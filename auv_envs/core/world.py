@@ -8,7 +8,9 @@ pipeline the seabed is a plane of the configured cross slope (flat by default;
 * every pipeline depth must be ``> 0`` (below the surface);
 * every vehicle path depth must be ``>= 0`` (``altitude < pipeline depth`` everywhere);
 * every start position must lie in the water column: ``0 <= depth < seabed depth`` under it;
-* a start arc length and every along-track offset must be shorter than the pipeline.
+* a start arc length and every along-track offset must be shorter than the pipeline; a start
+  arc length drawn per episode (``start.arc_length_range_m``) has its range inside every
+  pipeline (:func:`start_arc_bounds`).
 
 :func:`check_in_water` raises a ``ValueError`` naming the option at construction;
 :func:`seabed_depth_under` gives the seabed depth under each vehicle while stepping (for
@@ -28,7 +30,45 @@ from auv_envs.core.geometry import PathBank, PathTable
 if TYPE_CHECKING:  # pragma: no cover
     from auv_envs.core.config import SimConfig
 
-__all__ = ["check_in_water", "seabed_depth_under"]
+__all__ = ["START_END_MARGIN_M", "check_in_water", "seabed_depth_under", "start_arc_bounds"]
+
+#: ``start.arc_length_range_m = "random"`` starts the leader at least this far (m) before the
+#: end of its pipeline, so that every episode has a mission to fly (50 s at 1 m/s)
+START_END_MARGIN_M = 50.0
+
+
+def start_arc_bounds(
+    config: SimConfig, pipelines: Sequence[PathTable]
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(lo, hi)``, each ``(n_pipelines,)`` (m): the range of the leader's start arc length on
+    each pipeline when it is drawn per episode (``start.arc_length_range_m``), else None.
+    ``"random"``: ``[max(0, max l0), L - START_END_MARGIN_M]`` (the followers start on the
+    pipeline, the leader at least the margin before its end); ``(lo, hi)``: as given. Raises
+    ``ValueError`` naming the option when a range does not fit a pipeline."""
+    r = config.start.arc_length_range_m
+    if r is None or config.start.positions_m is not None:
+        return None
+    lengths = np.array([p.length for p in pipelines])
+    name = "start.arc_length_range_m (start_arc_length_m)"
+    if isinstance(r, str):  # "random"
+        lo = np.full(lengths.shape, max(0.0, *config.along_track_offsets_m))
+        hi = lengths - START_END_MARGIN_M
+        bad = np.flatnonzero(hi < lo)
+        if bad.size:
+            p = int(bad[0])
+            raise ValueError(
+                f"{name} = 'random' needs pipelines longer than max(0, max l0) + "
+                f"{START_END_MARGIN_M} m = {lo[p] + START_END_MARGIN_M} m; pipeline {p} is "
+                f"{lengths[p]:.1f} m: give a range [lo, hi] instead"
+            )
+        return lo, hi
+    lo, hi = r
+    if hi >= lengths.min():
+        raise ValueError(
+            f"{name} = {list(r)}: hi must be below the shortest pipeline's length "
+            f"({lengths.min():.1f} m), so that the leader starts on every pipeline"
+        )
+    return np.full(lengths.shape, lo), np.full(lengths.shape, hi)
 
 
 def check_in_water(
@@ -66,6 +106,9 @@ def check_in_water(
             )
     positions = config.start.positions_m
     if positions is None:
+        if config.start.arc_length_range_m is not None:
+            start_arc_bounds(config, pipelines)
+            return
         if config.start.arc_length_m >= shortest:
             raise ValueError(
                 f"start.arc_length_m (start_arc_length_m) = {config.start.arc_length_m} m must "

@@ -18,6 +18,12 @@ Keywords shared by every env (SI units):
   ``"full"``, the default, or ``"underactuated"``: propeller and rudder, 2 commands), ``dt_s``,
   ``integrator``,
   ``leader_speed_mps``, ``virtual_target_gain``, ``current`` (dict or ``CurrentConfig``);
+* ``start_arc_length_m``: the leader's start arc length along the pipeline (m, slot starts):
+  a number (fixed), ``[lo, hi]`` (drawn per episode uniformly in it) or ``"random"`` (drawn per
+  episode anywhere along the episode's pipeline that leaves a mission:
+  ``[max(0, max l0), L - 50 m]``), ``StartConfig.arc_length_range_m``; the random forms need a
+  slot start (``start={"positions_m": None}`` on the paper's pipeline, whose default start is
+  the paper's positions);
 * ``start`` (dict or ``StartConfig``), or any of ``start_arc_length_m``, ``start_speed_mps``,
   ``position_noise_m``, ``heading_noise_rad``, ``speed_noise_mps`` to change the default start,
   and ``randomize_start=False`` to zero its noise (a bool: every boolean option must be
@@ -264,6 +270,13 @@ def _start(kw: dict[str, Any], default: StartConfig) -> StartConfig:
     elif not isinstance(start, StartConfig):
         raise OptionTypeError(f"start must be a dict or StartConfig, got {start!r}")
     changes = {_START_KEYS[k]: kw.pop(k) for k in list(kw) if k in _START_KEYS}
+    arc = changes.get("arc_length_m")
+    if isinstance(arc, str) or (np.ndim(arc) == 1 and not isinstance(arc, bytes)):
+        # "random" or [lo, hi]: the leader's start arc length drawn per episode
+        changes["arc_length_range_m"] = tuple(arc) if np.ndim(arc) == 1 else changes["arc_length_m"]
+        del changes["arc_length_m"]
+    elif "arc_length_m" in changes:
+        changes["arc_length_range_m"] = None
     if not check_bool("randomize_start", kw.pop("randomize_start", True)):
         changes.update(position_noise_m=0.0, heading_noise_rad=0.0, speed_noise_mps=0.0)
     return dataclasses.replace(start, **changes) if changes else start
