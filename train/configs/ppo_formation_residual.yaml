@@ -9,6 +9,11 @@ env:
   kind: formation_residual
   leader_variant: paper
   options:
+    reward_weights:           # the env's defaults but failure 100 -> 12000: a collision, grounding
+      failure: 12000.0        # or lost vehicle costs more than the per-step terms of a whole
+                              # episode flown by the analytic law (up to 5.5k on 120 s from these
+                              # starts) and than their discounted sum (gamma 0.99) at -111 per
+                              # step, so ending an episode early never pays (docs/learning.md)
     fine_error_scale_m: 0.5   # tanh(s_e / 0.5 m), tanh(y_e / 0.5 m), tanh(psi_e / 0.1 rad) appended
                               # to the observation: centimetre errors become visible (without
                               # them PPO stalled at 3-4x the analytic law's steady error)
