@@ -13,7 +13,8 @@ Logic: :class:`auv_envs.tasks.FormationFollowerTask`.
 
 The follower's action of ``formation_v0``: ``Box(-1, 1, (2 or 3,) + gate + message, float32)``:
 motion components (kinematic ``[speed, yaw_rate]`` or dynamic ``[tau_u, tau_v, tau_r]``), then the
-transmit gate (``transmit_gate=True``, transmit when > 0), then the message (``"learned"``).
+transmit gate (``transmit_gate=True``, transmit when > 0; ignored with
+``follower_transmit=False``), then the message (``"learned"``).
 
 ## Observation Space
 

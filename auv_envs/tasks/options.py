@@ -12,12 +12,17 @@ Keywords shared by every env (SI units):
   ``StartConfig``;
 * ``pipeline``: a built-in name (``"straight"``, ``"arc"``, ``"s_curve"``, ``"circle"``,
   ``"paper"``), ``"random"`` (one of the built-ins drawn per episode), an ``(N, 2)`` / ``(N, 3)``
-  array of waypoints (x, y[, depth]) or a ``PathTable``; ``pipelines``: a non-empty list of
-  specs to draw from per episode (None, the default: every episode runs ``pipeline``);
+  array of waypoints (x, y[, depth]) or a ``PathTable``, or ``"random_curvature"`` / ``{"kind":
+  "random_curvature", "count": K, "length_m": ..., "max_curvature_1pm": ..., "seed": ...}`` (a
+  bank of K random smooth pipelines built at construction from its seed, one drawn per
+  episode: :mod:`auv_envs.core.random_pipelines`); ``pipelines``: a non-empty list of specs
+  to draw from per episode (None, the default: every episode runs ``pipeline``);
 * ``vehicle_model`` (``"kinematic"`` | ``"dynamic"``), ``actuation`` (of the dynamic model:
   ``"full"``, the default, or ``"underactuated"``: propeller and rudder, 2 commands), ``dt_s``,
   ``integrator``,
-  ``leader_speed_mps``, ``virtual_target_gain``, ``current`` (dict or ``CurrentConfig``);
+  ``leader_speed_mps``, ``virtual_target_gain``, ``current`` (dict or ``CurrentConfig``;
+  ``{"mean_speed_range_mps": [lo, hi], "mean_direction_range_rad": [lo, hi]}`` draws each
+  episode's mean speed and direction uniformly: :mod:`auv_envs.core.current`);
 * ``start_arc_length_m``: the leader's start arc length along the pipeline (m, slot starts):
   a number (fixed), ``[lo, hi]`` (drawn per episode uniformly in it) or ``"random"`` (drawn per
   episode anywhere along the episode's pipeline that leaves a mission:
