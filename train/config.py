@@ -83,6 +83,7 @@ from baselines.config_files import (  # noqa: F401 (parse_override re-exported)
     safe_load,
 )
 from baselines.env_options import (
+    KIND_DEFAULTS,
     RESIDUAL_BASE,
     available_devices,
     check_env_options,
@@ -92,6 +93,7 @@ from baselines.env_options import (
 )
 
 __all__ = [
+    "KIND_DEFAULTS",
     "RESIDUAL_BASE",
     "ACTIVATIONS",
     "ALGOS",

@@ -20,7 +20,8 @@ gate (``transmit_gate=True``, the default: the agent broadcasts this step when >
 never; ``follower_transmit=False`` ignores the followers' gates: they send only after
 taking the lead), then the message value in [-1, 1] (``message_mode="learned"`` only).
 ``broadcast_period_s`` thins the allowed transmissions (1.0: once a second, the "1 Hz
-broadcast"). Out-of-range actions are clipped; NaN/inf, wrong shapes, unknown or missing agents raise ``ValueError``.
+broadcast"). Out-of-range actions are clipped; NaN/inf, wrong shapes, unknown or missing
+agents raise ``ValueError``.
 
 ## Observation Space
 
