@@ -339,3 +339,20 @@ def test_defaults_draw_nothing_new():
     )
     sim.reset(seeds=np.arange(3))
     np.testing.assert_array_equal(sim.rng.counters, 2)  # ... and the start arc length
+
+
+def test_random_start_keeps_a_vehicle_ahead_on_the_pipeline():
+    opts = FormationOptions.from_kwargs(
+        pipeline="straight", along_track_offsets_m=[0.0, 5.0, -30.0], start_arc_length_m="random"
+    )
+    task = FormationTask(opts, 64)
+    task.reset(seeds=np.arange(64))
+    s = task.sim.observables().sigma
+    assert s[:, 2].max() <= 400.0 - START_END_MARGIN_M + 1e-6 + 3.0  # +-3 m of start noise
+    with pytest.raises(ValueError, match="foremost"):
+        FormationTask(
+            FormationOptions.from_kwargs(
+                pipeline="straight", along_track_offsets_m=[0.0, 5.0, -30.0],
+                start_arc_length_m=[0.0, 380.0],
+            )
+        )  # fmt: skip

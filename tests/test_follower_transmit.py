@@ -143,3 +143,25 @@ def test_fused_and_numpy_paths_agree_with_the_mask(kw):
     for k, (x, y) in enumerate(zip(ref, numpy_ref, strict=True)):  # rewards, obs and bits
         np.testing.assert_allclose(x[0], y[0], rtol=1e-9, atol=1e-9, err_msg=f"obs {k}")
         np.testing.assert_array_equal(x[4]["bits_sent"], y[4]["bits_sent"], err_msg=f"{k}")
+
+
+@pytest.mark.parametrize("kind", ["formation_follower", "formation_shared", "formation_residual"])
+def test_training_envs_of_the_follower_kinds_are_masked(kind):
+    pytest.importorskip("stable_baselines3")
+    from baselines.env_factory import make_train_env
+
+    venv = make_train_env(kind, 2, {"episode_length_s": 5.0}, 0)
+    base = venv
+    while not hasattr(base, "vector_env") and not hasattr(base, "task"):
+        base = base.venv
+    task = base.vector_env.task if hasattr(base, "vector_env") else base.task
+    inner = getattr(task, "inner", task)
+    assert inner.options.follower_transmit is False
+    venv.reset()
+    a = np.ones((venv.num_envs, venv.action_space.shape[0]), dtype=np.float32)
+    sent = 0.0
+    for _ in range(10):
+        venv.step(a)
+        sent += float(inner.sim.channel.bits_sent[:, 1:].sum())
+    assert sent == 0.0
+    venv.close()

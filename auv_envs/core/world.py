@@ -42,31 +42,36 @@ def start_arc_bounds(
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """``(lo, hi)``, each ``(n_pipelines,)`` (m): the range of the leader's start arc length on
     each pipeline when it is drawn per episode (``start.arc_length_range_m``), else None.
-    ``"random"``: ``[max(0, max l0), L - START_END_MARGIN_M]`` (the followers start on the
-    pipeline, the leader at least the margin before its end); ``(lo, hi)``: as given. Raises
+    ``"random"``: ``[max(0, max l0), L - START_END_MARGIN_M - max(0, -min l0)]`` (every
+    vehicle starts on the pipeline, the foremost at least the margin before its end);
+    ``(lo, hi)``: as given. Raises
     ``ValueError`` naming the option when a range does not fit a pipeline."""
     r = config.start.arc_length_range_m
     if r is None or config.start.positions_m is not None:
         return None
     lengths = np.array([p.length for p in pipelines])
     name = "start.arc_length_range_m (start_arc_length_m)"
+    behind = max(0.0, *config.along_track_offsets_m)  # the rearmost vehicle's l0
+    ahead = max(0.0, -min(config.along_track_offsets_m))  # the foremost's distance ahead
     if isinstance(r, str):  # "random"
-        lo = np.full(lengths.shape, max(0.0, *config.along_track_offsets_m))
-        hi = lengths - START_END_MARGIN_M
+        lo = np.full(lengths.shape, behind)
+        hi = lengths - START_END_MARGIN_M - ahead
         bad = np.flatnonzero(hi < lo)
         if bad.size:
             p = int(bad[0])
+            need = behind + ahead + START_END_MARGIN_M
             raise ValueError(
-                f"{name} = 'random' needs pipelines longer than max(0, max l0) + "
-                f"{START_END_MARGIN_M} m = {lo[p] + START_END_MARGIN_M} m; pipeline {p} is "
-                f"{lengths[p]:.1f} m: give a range [lo, hi] instead"
+                f"{name} = 'random' needs pipelines longer than max(0, max l0) + max(0, -min "
+                f"l0) + {START_END_MARGIN_M} m = {need} m; pipeline {p} is {lengths[p]:.1f} m: "
+                "give a range [lo, hi] instead"
             )
         return lo, hi
     lo, hi = r
-    if hi >= lengths.min():
+    if hi + ahead >= lengths.min():
         raise ValueError(
-            f"{name} = {list(r)}: hi must be below the shortest pipeline's length "
-            f"({lengths.min():.1f} m), so that the leader starts on every pipeline"
+            f"{name} = {list(r)}: hi (plus the foremost vehicle's {ahead} m ahead of the "
+            f"leader) must be below the shortest pipeline's length ({lengths.min():.1f} m), so "
+            "that the fleet starts on every pipeline"
         )
     return np.full(lengths.shape, lo), np.full(lengths.shape, hi)
 
