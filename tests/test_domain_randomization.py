@@ -23,7 +23,7 @@ from auv_envs.tasks.formation import FormationTask
 from auv_envs.tasks.options import FormationOptions, PipelineFollowingOptions
 from auv_envs.tasks.pipeline_following import PipelineFollowingTask
 
-RANDOM_CURRENT = {"mean_speed_range_mps": [0.0, 0.4], "mean_direction_range_rad": [0, 2 * math.pi]}
+RANDOM_CURRENT = {"mean_speed_range_mps": [0.0, 0.4], "mean_direction_range_rad": [0, 6.2832]}
 
 
 # ---------------------------------------------------------------------- random pipelines
@@ -212,7 +212,7 @@ def test_gauss_markov_current_runs_about_the_drawn_mean():
         ({"mean_speed_range_mps": [0.3, 0.1]}, "mean_speed_range_mps"),
         ({"mean_speed_range_mps": 0.3}, "mean_speed_range_mps"),
         ({"mean_speed_range_mps": [0.0, 0.3], "mean_speed_mps": 0.2}, "not both"),
-        ({"mean_direction_range_rad": [0.0, 7.0]}, "mean_direction_range_rad"),
+        ({"mean_direction_range_rad": [0.0, 6.2834]}, "mean_direction_range_rad"),
         ({"mean_direction_range_rad": [1.0, "a"]}, "mean_direction_range_rad"),
     ],
 )

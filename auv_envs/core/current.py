@@ -151,7 +151,8 @@ class CurrentConfig:
                 f"m/s; raise max_speed_mps for a faster range), got {list(lo_hi)}"
             )
         lo_hi = self.mean_direction_range_rad
-        if lo_hi is not None and not lo_hi[0] <= lo_hi[1] <= lo_hi[0] + 2.0 * math.pi + 1e-9:
+        # 2 pi rounded up to 4 decimals (6.2832) is accepted as the whole circle
+        if lo_hi is not None and not lo_hi[0] <= lo_hi[1] <= lo_hi[0] + 2.0 * math.pi + 1e-4:
             raise ValueError(
                 "CurrentConfig.mean_direction_range_rad must be [lo, hi] (rad) with lo <= hi "
                 f"<= lo + 2 pi ([0, 6.2832]: any direction), got {list(lo_hi)}"
