@@ -12,12 +12,23 @@ Keywords shared by every env (SI units):
   ``StartConfig``;
 * ``pipeline``: a built-in name (``"straight"``, ``"arc"``, ``"s_curve"``, ``"circle"``,
   ``"paper"``), ``"random"`` (one of the built-ins drawn per episode), an ``(N, 2)`` / ``(N, 3)``
-  array of waypoints (x, y[, depth]) or a ``PathTable``; ``pipelines``: a non-empty list of
-  specs to draw from per episode (None, the default: every episode runs ``pipeline``);
+  array of waypoints (x, y[, depth]) or a ``PathTable``, or ``"random_curvature"`` / ``{"kind":
+  "random_curvature", "count": K, "length_m": ..., "max_curvature_1pm": ..., "seed": ...}`` (a
+  bank of K random smooth pipelines built at construction from its seed, one drawn per
+  episode: :mod:`auv_envs.core.random_pipelines`); ``pipelines``: a non-empty list of specs
+  to draw from per episode (None, the default: every episode runs ``pipeline``);
 * ``vehicle_model`` (``"kinematic"`` | ``"dynamic"``), ``actuation`` (of the dynamic model:
   ``"full"``, the default, or ``"underactuated"``: propeller and rudder, 2 commands), ``dt_s``,
   ``integrator``,
-  ``leader_speed_mps``, ``virtual_target_gain``, ``current`` (dict or ``CurrentConfig``);
+  ``leader_speed_mps``, ``virtual_target_gain``, ``current`` (dict or ``CurrentConfig``;
+  ``{"mean_speed_range_mps": [lo, hi], "mean_direction_range_rad": [lo, hi]}`` draws each
+  episode's mean speed and direction uniformly: :mod:`auv_envs.core.current`);
+* ``start_arc_length_m``: the leader's start arc length along the pipeline (m, slot starts):
+  a number (fixed), ``[lo, hi]`` (drawn per episode uniformly in it) or ``"random"`` (drawn per
+  episode anywhere along the episode's pipeline that leaves a mission:
+  ``[max(0, max l0), L - 50 m]``), ``StartConfig.arc_length_range_m``; the random forms need a
+  slot start (``start={"positions_m": None}`` on the paper's pipeline, whose default start is
+  the paper's positions);
 * ``start`` (dict or ``StartConfig``), or any of ``start_arc_length_m``, ``start_speed_mps``,
   ``position_noise_m``, ``heading_noise_rad``, ``speed_noise_mps`` to change the default start,
   and ``randomize_start=False`` to zero its noise (a bool: every boolean option must be
@@ -48,7 +59,11 @@ Formation keywords: ``n_followers``; ``lateral_offsets_m``, ``altitudes_m``,
 NAME``), or a ``ChannelConfig``; see
 :mod:`auv_envs.core.modem`; the default is :func:`default_channel`, the paper's scenario with
 range delay); ``message_mode`` (``"arc_length"`` | ``"learned"``);
-``transmit_gate`` (bool); ``broadcast_period_s`` (None = every step); ``collision_distance_m``
+``transmit_gate`` (bool); ``follower_transmit`` (bool, default True in ``formation_v0`` and
+``FormationFollower-v0``, False in the training configs' follower env kinds: with False every
+follower's gate component is ignored, so a follower sends nothing unless it has taken the lead
+after a leader failure, when it always sends; the action space keeps its shape);
+``broadcast_period_s`` (None = every step); ``collision_distance_m``
 (default 2 m), ``near_miss_distance_m`` (5 m, where the ``separation`` penalty starts),
 ``terminate_on_collision`` (True); ``leader_failure_time`` (s, None = never),
 ``leader_failure_mode`` (``"stop"`` | ``"silent"``), ``leader_timeout_s`` (the message age
@@ -105,6 +120,10 @@ DEFAULT_PREVIEW_M = (5.0, 10.0, 20.0, 40.0)
 #: options that change only what agents observe, never the simulated episode: a trained model's
 #: values of them are applied to an evaluation scenario (``baselines.benchmark``)
 OBSERVATION_OPTIONS = ("curvature_preview_m", "fine_error_scale_m")
+#: env options of the training configs' follower env kinds (``formation_follower``,
+#: ``formation_shared`` and ``formation_residual``: ``train.config``) where a config does not
+#: give them: the followers' transmit gates are masked, so they send nothing
+FOLLOWER_KIND_DEFAULTS = {"follower_transmit": False}
 #: Default start of the single env: near the start of the pipeline, randomised at every reset.
 SINGLE_START = StartConfig(
     positions_m=None,
@@ -256,6 +275,13 @@ def _start(kw: dict[str, Any], default: StartConfig) -> StartConfig:
     elif not isinstance(start, StartConfig):
         raise OptionTypeError(f"start must be a dict or StartConfig, got {start!r}")
     changes = {_START_KEYS[k]: kw.pop(k) for k in list(kw) if k in _START_KEYS}
+    arc = changes.get("arc_length_m")
+    if isinstance(arc, str) or (np.ndim(arc) == 1 and not isinstance(arc, bytes)):
+        # "random" or [lo, hi]: the leader's start arc length drawn per episode
+        changes["arc_length_range_m"] = tuple(arc) if np.ndim(arc) == 1 else changes["arc_length_m"]
+        del changes["arc_length_m"]
+    elif "arc_length_m" in changes:
+        changes["arc_length_range_m"] = None
     if not check_bool("randomize_start", kw.pop("randomize_start", True)):
         changes.update(position_noise_m=0.0, heading_noise_rad=0.0, speed_noise_mps=0.0)
     return dataclasses.replace(start, **changes) if changes else start
@@ -417,6 +443,13 @@ class FormationOptions(_TaskOptions):
             ``"learned"``: it carries the agent's message action component in [-1, 1].
         transmit_gate: every agent's action has a gate component, it transmits when ``> 0``;
             ``False``: no gate, the leader always transmits and the followers never.
+        follower_transmit: ``True`` (default): every agent's gate is obeyed; ``False``: the
+            followers' gates are masked: a follower's gate component is ignored (the action
+            space keeps its shape), it never transmits while vehicle 0 leads, and always
+            transmits once it has taken the lead after a leader failure (the no-gate rule, as
+            ``transmit_gate=False``); the leader's gate is obeyed. The training configs'
+            follower env kinds (``formation_follower``, ``formation_shared``,
+            ``formation_residual``) default to ``False`` (``baselines.env_options``).
         broadcast_period_s: ``None``: an agent may transmit every step; a multiple of ``dt_s``:
             only at the steps where ``t`` is a multiple of it (``1.0``: the 1 Hz broadcast).
             Requests at other steps are not sent (and cost nothing).
@@ -427,6 +460,7 @@ class FormationOptions(_TaskOptions):
     reward_weights: FormationRewardWeights = field(default_factory=FormationRewardWeights)
     message_mode: str = "arc_length"
     transmit_gate: bool = True
+    follower_transmit: bool = True
     broadcast_period_s: float | None = None
     collision_distance_m: float = 2.0
     near_miss_distance_m: float = 5.0
