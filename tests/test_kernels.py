@@ -152,3 +152,62 @@ def test_masked_reset_numba_equals_numpy(n_envs: int) -> None:
         np.testing.assert_array_equal(sims[0].state, sims[1].state)
         np.testing.assert_array_equal(sims[0].current.velocity(), sims[1].current.velocity())
         np.testing.assert_array_equal(sims[0].rng.counters, sims[1].rng.counters)
+
+
+def _rolling_bank():
+    cfg = SimConfig(backend="numba", seabed="rolling", pipeline="s_curve")
+    sim = Simulator(cfg, num_envs=2)
+    return sim, sim.bank
+
+
+def test_one_lookup_per_stage_is_the_lookup_and_the_slope_bit_for_bit() -> None:
+    """``_lookup_slope`` (each RK4 stage's one cell look-up) gives ``_lookup``'s x, y, z, psi
+    and ``_depth_slope``'s slope to the last bit: inside the path, on its samples, at and
+    beyond both ends, on a rolling seabed's depths."""
+    sim, b = _rolling_bank()
+    tab, args = sim._tables, (b.kmax, b.ds, b.n_samples, b.lengths)
+    rng = np.random.default_rng(5)
+    n_checked = 0
+    for p in range(b.n_paths):
+        L, h = float(b.lengths[p]), float(b.ds[p])
+        s = np.concatenate([
+            rng.uniform(-30.0, L + 30.0, 400),  # before, inside and beyond the path
+            h * rng.integers(0, int(L / h) + 1, 50),  # on the table's samples
+            [0.0, -0.0, L, np.nextafter(L, 0.0), np.nextafter(L, np.inf), -1e-12, L + 1e-9],
+        ])  # fmt: skip
+        for q in s.tolist():
+            got = kernels._lookup_slope(tab, *args, p, q)
+            ref = kernels._lookup(tab, *args, p, q)[:4] + (kernels._depth_slope(tab, *args, p, q),)
+            assert np.array_equal(np.array(got), np.array(ref)), (p, q, got, ref)
+            n_checked += 1
+    assert n_checked > 900
+
+
+@pytest.mark.parametrize(("model", "dt"), [("kinematic", 0.1), ("dynamic", 0.5)])
+def test_inlined_step_equals_its_helpers_called_one_by_one(model: str, dt: float) -> None:
+    """The step kernels, whose helpers Numba inlines, give bit for bit what the same helpers
+    give called one vehicle at a time from Python (``_step_one``, compiled on its own), the
+    swept track included (substeps with the dynamic model at 0.5 s, a rolling seabed)."""
+    start = StartConfig(position_noise_m=3.0, heading_noise_rad=0.4, speed_noise_mps=0.05)
+    cfg = SimConfig(backend="numba", vehicle_model=model, dt_s=dt, seabed="rolling",
+                    pipeline="s_curve", start=start)  # fmt: skip
+    sim = Simulator(cfg, num_envs=70)
+    sim.reset(seeds=np.arange(70))
+    b = sim.bank
+    rng = np.random.default_rng(7)
+    cmd = rng.uniform(-1.2, 1.2, (70, 3, sim.model.command_dim)) * sim.model.command_high
+    cmd = np.minimum(np.maximum(cmd, sim.model.command_low), sim.model.command_high)
+    args = (cmd, sim.current.velocity(), sim.path_index, sim._params, sim._code, sim._integ, dt,
+            sim._tables, b.kmax, b.ds, b.n_samples, b.lengths)  # fmt: skip
+    nsub = sim.n_substeps
+    assert nsub >= (2 if model == "dynamic" else 1)
+    ref, ref_track = sim.state.copy(), np.zeros_like(sim.track)
+    for e in range(70):
+        for v in range(3):
+            kernels._step_one(ref, *args, e, v, nsub, ref_track)
+    for kern in (kernels.step_serial, kernels.step_parallel):
+        s, track = sim.state.copy(), np.zeros_like(sim.track)
+        kern(s, *args, nsub, track)
+        np.testing.assert_array_equal(s, ref)
+        np.testing.assert_array_equal(track, ref_track)
+    assert not np.array_equal(ref, sim.state)

@@ -146,19 +146,22 @@ def test_reset_rows_equals_masked_reset_rows(kind, kw) -> None:
             assert_same(x, y) if isinstance(x, dict) else np.testing.assert_array_equal(x, y)
 
 
-def test_parallel_task_kernels_equal_serial(monkeypatch) -> None:
-    """Above the batch threshold the task's kernels run over the Numba threads (prange): the
-    same observations, rewards, infos and coverage bit for bit."""
+@pytest.mark.parametrize("n_envs", [6, 2 * tk.BLOCK_ENVS + 5])
+def test_parallel_task_kernels_equal_serial(monkeypatch, n_envs: int) -> None:
+    """Above the batch threshold the task's kernels run over the Numba threads (prange, in
+    blocks of ``BLOCK_ENVS`` envs: here one partial block, or two whole ones and a partial
+    one): the same observations, rewards, infos and coverage bit for bit."""
     import auv_envs.core.kernels as ck
     import auv_envs.tasks.coverage as cov
 
     def run(threshold: int):
         for module in (ck, tk, cov):
             monkeypatch.setattr(module, "PARALLEL_THRESHOLD", threshold)
-        task, rng = _stepped(FormationTask, FormationOptions, 6, 40)
-        a = rng.uniform(-1.0, 1.0, (6, task.n_agents, task.act_dim))
+        task, rng = _stepped(FormationTask, FormationOptions, n_envs, 40)
+        a = rng.uniform(-1.0, 1.0, (n_envs, task.n_agents, task.act_dim))
         out = task.step(a)
-        rows = task.reset_rows(np.arange(3), np.array([1, 0, 1, 0, 0, 1], dtype=bool))
+        mask = np.resize(np.array([1, 0, 1, 0, 0, 1], dtype=bool), n_envs)
+        rows = task.reset_rows(np.arange(mask.sum()), mask)
         return out, rows, task.coverage._seen.copy()
 
     (fast, fast_rows, fast_seen), (ref, ref_rows, ref_seen) = run(1), run(10**9)

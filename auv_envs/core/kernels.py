@@ -82,8 +82,12 @@ def model_code(model: VehicleModel) -> int:
 
 if HAVE_NUMBA:
     _jit = numba.njit(cache=True, fastmath=False, nogil=True)
+    #: the step's helpers, inlined into their callers by Numba (``inline="always"``): the same
+    #: operations in the same order (so the same values bit for bit), without a call per
+    #: vehicle and RK4 stage, whose argument passing cost more than the stage's arithmetic
+    _inline = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
 
-    @_jit
+    @_inline
     def _depth(tab, i0, t, h):
         """Depth z (m) and slope dz/ds of the cubic Hermite depth interpolant at the fraction t
         of the cell starting at flat sample i0 (length h): PathBank._depth_at's arithmetic."""
@@ -98,7 +102,7 @@ if HAVE_NUMBA:
         slope = d + (3.0 * t2 - 4.0 * t + 1.0) * a0 + (3.0 * t2 - 2.0 * t) * a1
         return z, slope
 
-    @_jit
+    @_inline
     def _lookup(tab, kmax, ds, nsamp, lengths, p, s):
         """Path look-up (same arithmetic as PathBank.lookup) -> (x, y, z, psi, c)."""
         length = lengths[p]
@@ -127,7 +131,7 @@ if HAVE_NUMBA:
             c = 0.0
         return x, y, z, psi, c
 
-    @_jit
+    @_inline
     def _depth_slope(tab, kmax, ds, nsamp, lengths, p, s):
         """dz/ds of the path (same arithmetic as PathBank.depth_slope: the derivative of the
         depth interpolant of _lookup); 0 beyond its ends."""
@@ -139,18 +143,50 @@ if HAVE_NUMBA:
         k = min(int(u), nsamp[p] - 2)
         return _depth(tab, p * kmax + k, u - k, h)[1]
 
-    @_jit
+    @_inline
+    def _lookup_slope(tab, kmax, ds, nsamp, lengths, p, s):
+        """``(x, y, z, psi, dz/ds)`` of path ``p`` at ``s``: :func:`_lookup`'s x, y, z, psi and
+        :func:`_depth_slope`'s slope from one cell look-up (within the path both compute the
+        cell of ``min(max(s, 0), length) / ds`` and call :func:`_depth` with the same arguments,
+        so the values are theirs bit for bit; beyond the ends the slope is 0, as theirs)."""
+        length = lengths[p]
+        sc = min(max(s, 0.0), length)
+        h = ds[p]
+        u = sc / h
+        k = min(int(u), nsamp[p] - 2)
+        t = u - k
+        i0 = p * kmax + k
+        i1 = i0 + 1
+        t2 = t * t
+        t3 = t2 * t
+        h00 = 2 * t3 - 3 * t2 + 1
+        h10 = (t3 - 2 * t2 + t) * h
+        h01 = -2 * t3 + 3 * t2
+        h11 = (t3 - t2) * h
+        x = h00 * tab[0, i0] + h10 * tab[5, i0] + h01 * tab[0, i1] + h11 * tab[5, i1]
+        y = h00 * tab[1, i0] + h10 * tab[6, i0] + h01 * tab[1, i1] + h11 * tab[6, i1]
+        z, slope = _depth(tab, i0, t, h)
+        psi = tab[3, i0] + t * (tab[3, i1] - tab[3, i0])
+        extra = s - sc
+        if extra != 0.0:
+            x = x + extra * math.cos(psi)
+            y = y + extra * math.sin(psi)
+        if s < 0.0 or s > length:
+            slope = 0.0
+        return x, y, z, psi, slope
+
+    @_inline
     def _wrap(a):
         return (a + math.pi) % (2.0 * math.pi) - math.pi
 
-    @_jit
+    @_inline
     def _speed_beta(u, v):
         if v == 0.0:  # kinematic model: no sideslip (same values as the general formula)
             return u, 0.0
         sgn = -1.0 if u < 0.0 else 1.0
         return sgn * math.hypot(u, v), sgn * math.atan2(v, abs(u))
 
-    @_jit
+    @_inline
     def _rhs(y, cmd, cx, cy, prm, code, tab, kmax, ds, nsamp, lengths, p):
         """State derivative as a 9-tuple (same equations as the NumPy models). The path is read
         at this evaluation's own virtual target ``s_arc``: position and tangent for ``s'``, depth
@@ -176,8 +212,7 @@ if HAVE_NUMBA:
             du = (cmd[0] + prm[P_MV] * v * r + fu) / prm[P_MU]
             dv = (tv + (-prm[P_MU] * u * r) + fv + lv) / prm[P_MV]
             dr = (tr + prm[P_MUV] * u * v + fr + lr) / prm[P_MR]
-        px, py, zref, ppsi, _ = _lookup(tab, kmax, ds, nsamp, lengths, p, s_arc)
-        zslope = _depth_slope(tab, kmax, ds, nsamp, lengths, p, s_arc)
+        px, py, zref, ppsi, zslope = _lookup_slope(tab, kmax, ds, nsamp, lengths, p, s_arc)
         cf, sf = math.cos(ppsi), math.sin(ppsi)
         s_e = cf * (x0 - px) + sf * (x1 - py)
         vx = u * c - v * s  # velocity through the water, = v_t (cos psi_W, sin psi_W)
@@ -191,14 +226,14 @@ if HAVE_NUMBA:
         tau = min(max(tau, -tmax), tmax)
         return (vx + cx, vy + cy, w, r, du, dv, dr, (tau + fw) / mw, s_dot)
 
-    @_jit
+    @_inline
     def _axpy(y, a, k):
         return (
             y[0] + a * k[0], y[1] + a * k[1], y[2] + a * k[2], y[3] + a * k[3], y[4] + a * k[4],
             y[5] + a * k[5], y[6] + a * k[6], y[7] + a * k[7], y[8] + a * k[8],
         )  # fmt: skip
 
-    @_jit
+    @_inline
     def _rk4_sum(y, h, k1, k2, k3, k4):
         """``y + h (k1 + 2 k2 + 2 k3 + k4)`` per component (h = dt / 6), as the reference."""
         return (
@@ -213,7 +248,7 @@ if HAVE_NUMBA:
             y[8] + h * (k1[8] + 2.0 * k2[8] + 2.0 * k3[8] + k4[8]),
         )
 
-    @_jit
+    @_inline
     def _finish(y, length):
         """Wrap psi, clamp s to the path's end, hold a vehicle above the surface on it."""
         z, w = y[2], y[7]
@@ -222,7 +257,7 @@ if HAVE_NUMBA:
             w = max(w, 0.0)
         return (y[0], y[1], z, _wrap(y[3]), y[4], y[5], y[6], w, min(y[8], length))
 
-    @_jit
+    @_inline
     def _substep(y0, c, cx, cy, prm, code, integ, dt, tab, kmax, ds, nsamp, lengths, p):
         """One substep of length dt from y0 (a 9-tuple) under the held command c; every stage
         reads the depth reference and slope at its own virtual target (in ``_rhs``)."""
@@ -236,7 +271,7 @@ if HAVE_NUMBA:
         k4 = _rhs(_axpy(y0, dt, k3), c, cx, cy, prm, code, tab, kmax, ds, nsamp, lengths, p)
         return _finish(_rk4_sum(y0, dt / 6.0, k1, k2, k3, k4), lengths[p])
 
-    @_jit
+    @_inline
     def _step_one(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp,
                   lengths, e, v, nsub=1, track=None):  # fmt: skip
         """Step vehicle (e, v) by dt in nsub substeps (nsub last, defaulting to 1 for callers
@@ -353,6 +388,10 @@ if HAVE_NUMBA:
 #: step 1.5-1.7x faster from 1024 vehicles up (1.25-1.3x at 256-512, where a busy second core
 #: costs more than that), and one thread on the threaded path costs within 10 % of serial
 PARALLEL_THRESHOLD = 1024
+#: envs per block of the threaded task kernels (``auv_envs.tasks.kernels``, the coverage
+#: update): each thread takes whole blocks, one call of the row function per block (a call per
+#: env, with its dozens of array arguments, cost more than the env's arithmetic)
+BLOCK_ENVS = 32
 
 
 def lookup(bank, tables: np.ndarray, path_index: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -374,5 +413,12 @@ def pack_tables(bank) -> np.ndarray:
     )
 
 
-__all__ = ["HAVE_NUMBA", "OBS_FIELDS", "PARALLEL_THRESHOLD", "pack_params", "pack_tables"]
+__all__ = [
+    "BLOCK_ENVS",
+    "HAVE_NUMBA",
+    "OBS_FIELDS",
+    "PARALLEL_THRESHOLD",
+    "pack_params",
+    "pack_tables",
+]
 _ = st  # the state layout documented in auv_envs.core.state is the one hard-coded above

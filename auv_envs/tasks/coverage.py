@@ -61,7 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from auv_envs.core.geometry import PathBank, PathTable
-from auv_envs.core.kernels import PARALLEL_THRESHOLD
+from auv_envs.core.kernels import BLOCK_ENVS, PARALLEL_THRESHOLD
 from auv_envs.core.validation import check_int, check_range, coerce_fields
 
 try:  # Numba is optional
@@ -506,12 +506,14 @@ def _longest_run(flags: np.ndarray) -> np.ndarray:
     return (c - base).max(axis=1, initial=0)
 
 
-def _update_env(e, seen, q, psi, sigma, along, pidx, table, stride, pad, window, n_bins,
-                bins_env, width, reach, axis_h, axis_z, cos2, range2, hits):  # fmt: skip
-    """The bins imaged by the cameras of env ``e`` (one env of :func:`_update_loop`)."""
+def _update_envs(e0, e1, seen, q, psi, sigma, along, pidx, table, stride, pad, window, n_bins,
+                 bins_env, width, reach, axis_h, axis_z, cos2, range2, hits):  # fmt: skip
+    """The bins imaged by the cameras of envs ``e0 .. e1 - 1`` (a block of
+    :func:`_update_loop`'s envs: one call per block, not per env)."""
     V = sigma.shape[1]
-    p = pidx[e]
-    for v in range(V):
+    for i in range(e0 * V, e1 * V):
+        e, v = i // V, i % V
+        p = pidx[e]
         start = math.floor((sigma[e, v] + along[e, v] - reach) / width)
         k0 = int(min(max(start, -pad), n_bins))
         ax = -math.sin(psi[e, v]) * axis_h[v]
@@ -538,22 +540,25 @@ def _update_loop(seen, q, psi, sigma, along, pidx, table, stride, pad, window, n
                  bins_env, width, reach, axis_h, axis_z, cos2, range2, hits):  # fmt: skip
     """:meth:`CoverageTracker._update_numpy` as one loop over (env, vehicle, bin): the same
     arithmetic in the same order, no temporaries (compiled by Numba when installed)."""
-    for e in range(sigma.shape[0]):
-        _update_env(e, seen, q, psi, sigma, along, pidx, table, stride, pad, window, n_bins,
-                    bins_env, width, reach, axis_h, axis_z, cos2, range2, hits)  # fmt: skip
+    _update_envs(0, sigma.shape[0], seen, q, psi, sigma, along, pidx, table, stride, pad,
+                 window, n_bins, bins_env, width, reach, axis_h, axis_z, cos2, range2,
+                 hits)  # fmt: skip
 
 
 if HAVE_NUMBA:
-    _update_env = numba.njit(cache=True, nogil=True)(_update_env)
+    _update_envs = numba.njit(cache=True, nogil=True)(_update_envs)
 
     @numba.njit(cache=True, nogil=True, parallel=True)
     def _update_parallel(seen, q, psi, sigma, along, pidx, table, stride, pad, window, n_bins,
                          bins_env, width, reach, axis_h, axis_z, cos2, range2, hits):  # fmt: skip
-        """:func:`_update_loop` with its envs spread over the Numba threads."""
-        for e in numba.prange(sigma.shape[0]):
-            _update_env(e, seen, q, psi, sigma, along, pidx, table, stride, pad, window,
-                        n_bins, bins_env, width, reach, axis_h, axis_z, cos2, range2,
-                        hits)  # fmt: skip
+        """:func:`_update_loop` with its envs spread over the Numba threads, in blocks of
+        ``BLOCK_ENVS`` envs (:mod:`auv_envs.tasks.kernels`)."""
+        E = sigma.shape[0]
+        for b in numba.prange((E + BLOCK_ENVS - 1) // BLOCK_ENVS):
+            e0 = b * BLOCK_ENVS
+            _update_envs(e0, min(E, e0 + BLOCK_ENVS), seen, q, psi, sigma, along, pidx, table,
+                         stride, pad, window, n_bins, bins_env, width, reach, axis_h, axis_z,
+                         cos2, range2, hits)  # fmt: skip
 
     _update_kernel = numba.njit(cache=True, nogil=True)(_update_loop)
     _summary_kernel = numba.njit(cache=True, nogil=True)(_summary_loop)

@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-from auv_envs.core.kernels import PARALLEL_THRESHOLD  # noqa: F401  (the same batch threshold)
+# the same batch threshold and block size as the simulator kernels
+from auv_envs.core.kernels import BLOCK_ENVS, PARALLEL_THRESHOLD  # noqa: F401
 
 try:
     import numba
@@ -21,10 +22,16 @@ except ImportError:  # pragma: no cover - numba is optional
 
 HAVE_NUMBA = numba is not None
 
+#: the serial kernels' block: the whole batch
+_ONE_BLOCK = 1 << 40
+
 if HAVE_NUMBA:
     _jit = numba.njit(cache=True, nogil=True)
+    #: helpers inlined into their callers by Numba (a call per vehicle with many arrays costs
+    #: more than their work): the same operations in the same order, so the same values
+    _inline = numba.njit(cache=True, nogil=True, inline="always")
 
-    @_jit
+    @_inline
     def _linear(table, lengths, ds, nsamp, kmax, p, s):
         """Linear look-up (PathSampler.at's arithmetic) of path ``p`` at ``s``: (x, y, z, psi, c);
         beyond the ends straight along the end tangent with zero curvature."""
@@ -54,12 +61,14 @@ if HAVE_NUMBA:
                 out[i, j] = r[j]
 
     @_jit
-    def _own_row(e, state, ob, table, lengths, ds, nsamp, kmax, pidx, preview, leader_speed, inv,
-                 low, high, out):  # fmt: skip
-        """Own part of the observation of env row ``e`` (see :func:`own_observation`)."""
+    def _own_rows(e0, e1, state, ob, table, lengths, ds, nsamp, kmax, pidx, preview,
+                  leader_speed, inv, low, high, out):  # fmt: skip
+        """Own part of the observation of env rows ``e0 .. e1 - 1`` (see
+        :func:`own_observation`)."""
         V = state.shape[1]
         P = preview.shape[0]
-        for v in range(V):
+        for i in range(e0 * V, e1 * V):
+            e, v = i // V, i % V
             y = state[e, v]
             o = ob[e, v]
             p = pidx[e, v]
@@ -105,15 +114,18 @@ if HAVE_NUMBA:
 
     def _make_own(parallel: bool):
         loop = numba.prange if parallel else range
+        block = BLOCK_ENVS if parallel else _ONE_BLOCK
 
         @numba.njit(cache=True, parallel=parallel, nogil=True)
         def own_kernel(state, ob, table, lengths, ds, nsamp, kmax, pidx, preview, leader_speed,
                        inv, low, high, out):  # fmt: skip
             """Own part of the observation; ``ob`` is the simulator's observables buffer
             (kernels.OBS_FIELDS order), ``out`` (E, V, D) receives columns 0 .. own_dim-1."""
-            for e in loop(state.shape[0]):
-                _own_row(e, state, ob, table, lengths, ds, nsamp, kmax, pidx, preview,
-                         leader_speed, inv, low, high, out)  # fmt: skip
+            E = state.shape[0]
+            for b in loop((E + block - 1) // block):
+                e0 = b * block
+                _own_rows(e0, min(E, e0 + block), state, ob, table, lengths, ds, nsamp, kmax,
+                          pidx, preview, leader_speed, inv, low, high, out)  # fmt: skip
 
         return own_kernel
 
@@ -169,11 +181,6 @@ if HAVE_NUMBA:
                 dx, dy, dz = state[e, v, 0] - sx, state[e, v, 1] - sy, state[e, v, 2] - sz
                 dist[e, v] = math.sqrt(dx * dx + dy * dy + dz * dz)
 
-
-if HAVE_NUMBA:
-    #: the swept safety checks' helpers, inlined into the terms kernel (called once per vehicle
-    #: with many arrays: a call costs more than their work)
-    _inline = numba.njit(cache=True, nogil=True, inline="always")
 
 #: the reward terms the compiled kernel computes, by code (``terms`` columns follow
 #: ``term_names`` through ``codes``); the order of :meth:`auv_envs.tasks.base.BaseTask._rewards`
@@ -309,90 +316,94 @@ if HAVE_NUMBA:
         return best
 
     @_jit
-    def _terms_row(e, ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat,
+    def _terms_rows(e0, e1, ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat,
                    slope, coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev, has_prev,
                    track, vtab, vkmax, vds, vnsamp, vlengths, vpidx, psi0, plevel, act, ncmd,
                    bits, bits_scale, delta, slot_dist, codes, terms, fout, bout):  # fmt: skip
-        """Safety, failure and reward terms of env row ``e`` (BaseTask._rewards' arithmetic);
-        with ``has_prev`` (after a step) the safety checks swept over the step."""
-        V = state.shape[1]
-        p = pipe_idx[e]
-        if V > 1:  # each pair once (the distance is symmetric bit for bit), minimum into fout[1]
+        """Safety, failure and reward terms of env rows ``e0 .. e1 - 1`` (BaseTask._rewards'
+        arithmetic); with ``has_prev`` (after a step) the safety checks swept over the step."""
+        for e in range(e0, e1):
+            V = state.shape[1]
+            p = pipe_idx[e]
+            if (
+                V > 1
+            ):  # each pair once (the distance is symmetric bit for bit), minimum into fout[1]
+                for v in range(V):
+                    fout[1, e, v] = math.inf
+                for v in range(V):
+                    y = state[e, v]
+                    for r in range(v + 1, V):
+                        dx = y[0] - state[e, r, 0]
+                        dy = y[1] - state[e, r, 1]
+                        dz = y[2] - state[e, r, 2]
+                        # the order of NumPy's einsum over (x, y, z) in the reference
+                        dd = math.sqrt((dx * dx + dz * dz) + dy * dy)
+                        if has_prev:
+                            dd = min(dd, _swept_pair(track, e, v, r, y, state[e, r]))
+                        if dd < fout[1, e, v]:
+                            fout[1, e, v] = dd
+                        if dd < fout[1, e, r]:
+                            fout[1, e, r] = dd
             for v in range(V):
-                fout[1, e, v] = math.inf
-            for v in range(V):
+                o = ob[e, v]
                 y = state[e, v]
-                for r in range(v + 1, V):
-                    dx = y[0] - state[e, r, 0]
-                    dy = y[1] - state[e, r, 1]
-                    dz = y[2] - state[e, r, 2]
-                    # the order of NumPy's einsum over (x, y, z) in the reference
-                    dd = math.sqrt((dx * dx + dz * dz) + dy * dy)
-                    if has_prev:
-                        dd = min(dd, _swept_pair(track, e, v, r, y, state[e, r]))
-                    if dd < fout[1, e, v]:
-                        fout[1, e, v] = dd
-                    if dd < fout[1, e, r]:
-                        fout[1, e, r] = dd
-        for v in range(V):
-            o = ob[e, v]
-            y = state[e, v]
-            z = _pipe_z(ptab, pkmax, pds, pnsamp, plengths, p, o[10])
-            lateral = lat[v] + o[4]
-            seabed = z + lateral * slope if slope != 0.0 else z
-            alt = seabed - y[2]
-            if has_prev:
-                alt = min(alt, _swept_altitude(e, v, track, vtab, vkmax, vds, vnsamp, vlengths,
-                                               vpidx, psi0[p], ptab, pkmax, pds, pnsamp,
-                                               plengths, p, plevel[p], lat[v], slope, o[10],
-                                               y[2], lateral))  # fmt: skip
-            grounded = alt <= 0.0
-            sep = fout[1, e, v] if V > 1 else math.inf
-            coll = sep < coll_d if V > 1 else False
-            dist = math.hypot(o[3], o[4])
-            lost = dist > lost_d
-            failed = lost or grounded or coll
-            acc = 0.0
-            for k in range(ncmd):
-                m = act[e, v, k]
-                acc += m * m
-            for j in range(codes.shape[0]):
-                c = codes[j]
-                if c == 0:
-                    val = -abs(o[4])
-                elif c == 1:
-                    val = -abs(o[3])
-                elif c == 2:
-                    val = cos_e[e, v] - 1.0
-                elif c == 3:
-                    val = -abs(o[6])
-                elif c == 4:
-                    val = -abs(o[0] - v_lead / (1.0 + lat[v] * o[8]))
-                elif c == 5:
-                    val = -(acc / ncmd)
-                elif c == 6:
-                    val = min((y[8] - s_prev[e, v]) * prog_scale, 1.0) if has_prev else 0.0
-                elif c == 7:
-                    val = -1.0 if failed else -0.0
-                elif c == 8:
-                    val = -abs(delta[e, v])
-                elif c == 9:
-                    val = -slot_dist[e, v]
-                elif c == 10:
-                    val = -bits[e, v] / bits_scale
-                else:
-                    val = -min(max((near_d - sep) / span, 0.0), 1.0)
-                terms[e, v, j] = val
-            fout[0, e, v] = alt
-            fout[1, e, v] = sep
-            fout[2, e, v] = dist
-            bout[0, e, v] = grounded
-            bout[1, e, v] = coll
-            bout[2, e, v] = lost
-            bout[3, e, v] = failed
+                z = _pipe_z(ptab, pkmax, pds, pnsamp, plengths, p, o[10])
+                lateral = lat[v] + o[4]
+                seabed = z + lateral * slope if slope != 0.0 else z
+                alt = seabed - y[2]
+                if has_prev:
+                    alt = min(alt, _swept_altitude(e, v, track, vtab, vkmax, vds, vnsamp, vlengths,
+                                                   vpidx, psi0[p], ptab, pkmax, pds, pnsamp,
+                                                   plengths, p, plevel[p], lat[v], slope, o[10],
+                                                   y[2], lateral))  # fmt: skip
+                grounded = alt <= 0.0
+                sep = fout[1, e, v] if V > 1 else math.inf
+                coll = sep < coll_d if V > 1 else False
+                dist = math.hypot(o[3], o[4])
+                lost = dist > lost_d
+                failed = lost or grounded or coll
+                acc = 0.0
+                for k in range(ncmd):
+                    m = act[e, v, k]
+                    acc += m * m
+                for j in range(codes.shape[0]):
+                    c = codes[j]
+                    if c == 0:
+                        val = -abs(o[4])
+                    elif c == 1:
+                        val = -abs(o[3])
+                    elif c == 2:
+                        val = cos_e[e, v] - 1.0
+                    elif c == 3:
+                        val = -abs(o[6])
+                    elif c == 4:
+                        val = -abs(o[0] - v_lead / (1.0 + lat[v] * o[8]))
+                    elif c == 5:
+                        val = -(acc / ncmd)
+                    elif c == 6:
+                        val = min((y[8] - s_prev[e, v]) * prog_scale, 1.0) if has_prev else 0.0
+                    elif c == 7:
+                        val = -1.0 if failed else -0.0
+                    elif c == 8:
+                        val = -abs(delta[e, v])
+                    elif c == 9:
+                        val = -slot_dist[e, v]
+                    elif c == 10:
+                        val = -bits[e, v] / bits_scale
+                    else:
+                        val = -min(max((near_d - sep) / span, 0.0), 1.0)
+                    terms[e, v, j] = val
+                fout[0, e, v] = alt
+                fout[1, e, v] = sep
+                fout[2, e, v] = dist
+                bout[0, e, v] = grounded
+                bout[1, e, v] = coll
+                bout[2, e, v] = lost
+                bout[3, e, v] = failed
 
     def _make_terms(parallel: bool):
         loop = numba.prange if parallel else range
+        block = BLOCK_ENVS if parallel else _ONE_BLOCK
 
         @numba.njit(cache=True, parallel=parallel, nogil=True)
         def terms_kernel(ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat,
@@ -407,12 +418,14 @@ if HAVE_NUMBA:
             (``auv_envs.tasks.swept``) from ``track`` (``Simulator.track``) and the vehicle
             paths' core tables ``vtab`` (``vpidx``: each vehicle's path, ``psi0``: each
             pipeline's start heading, ``plevel``: whether it lies at one depth)."""
-            for e in loop(state.shape[0]):
-                _terms_row(e, ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx,
-                           lat, slope, coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev,
-                           has_prev, track, vtab, vkmax, vds, vnsamp, vlengths, vpidx, psi0,
-                           plevel, act, ncmd, bits, bits_scale, delta, slot_dist, codes, terms,
-                           fout, bout)  # fmt: skip
+            E = state.shape[0]
+            for b in loop((E + block - 1) // block):
+                e0 = b * block
+                _terms_rows(e0, min(E, e0 + block), ob, state, cos_e, ptab, pkmax, pds, pnsamp,
+                            plengths, pipe_idx, lat, slope, coll_d, near_d, span, lost_d, v_lead,
+                            prog_scale, s_prev, has_prev, track, vtab, vkmax, vds, vnsamp,
+                            vlengths, vpidx, psi0, plevel, act, ncmd, bits, bits_scale, delta,
+                            slot_dist, codes, terms, fout, bout)  # fmt: skip
 
         return terms_kernel
 
