@@ -98,6 +98,47 @@ if tk.HAVE_NUMBA:
                 leader[e] = first
 
     @numba.njit(cache=True, nogil=True)
+    def start_of_step(state, has_ch, sent_from, s_prev):
+        """The virtual targets' arc lengths at the start of the step into ``s_prev`` (the
+        progress term) and, with a channel, the positions into ``sent_from`` (its ranges)."""
+        for e in range(state.shape[0]):
+            for v in range(state.shape[1]):
+                s_prev[e, v] = state[e, v, 8]
+                if has_ch:
+                    for k in range(3):
+                        sent_from[e, v, k] = state[e, v, k]
+
+    @numba.njit(cache=True, nogil=True)
+    def leader_sigma(ob, leader, has_form, sigma_lead, sigma_lo, sigma_hi):
+        """Each env's leading vehicle's leader-path arc length: into ``sigma_lead`` (the
+        formation stage, ``has_form``) and into the coverage record's range ``sigma_lo`` ..
+        ``sigma_hi``."""
+        for e in range(ob.shape[0]):
+            s1 = ob[e, leader[e], 10]
+            if has_form:
+                sigma_lead[e] = s1
+            sigma_lo[e] = min(sigma_lo[e], s1)
+            sigma_hi[e] = max(sigma_hi[e], s1)
+
+    @numba.njit(cache=True, nogil=True)
+    def episode_ends(state, leader, pidx, lengths, bout, done):
+        """Stage 8: ``terminated`` (a vehicle lost, the leading target at its path's end,
+        grounding / collision where they terminate), ``truncated`` (``max_steps``) and ``end``
+        (the leading target at its path's end), from the safety flags ``bout``."""
+        step_count, max_steps, on_ground, on_coll, terminated, truncated, end = done
+        for e in range(state.shape[0]):
+            lead = leader[e]
+            p = pidx[e, lead]
+            reached = state[e, lead, 8] >= lengths[p]
+            term = reached
+            for v in range(state.shape[1]):
+                if bout[2, e, v] or (on_ground and bout[0, e, v]) or (on_coll and bout[1, e, v]):
+                    term = True
+            end[e] = reached
+            terminated[e] = term
+            truncated[e] = step_count[e] >= max_steps[e]
+
+    @numba.njit(cache=True, nogil=True)
     def fused_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done):
         """The batch's step (module docstring) by the serial kernels; every output is written
         in place. (It calls no ``prange`` kernel: a cached function that does crashes when
@@ -108,12 +149,7 @@ if tk.HAVE_NUMBA:
          track) = dyn  # fmt: skip
         E, V = state.shape[0], state.shape[1]
         has_ch, sent_from, s_prev = chan[0], chan[1], chan[2]
-        for e in range(E):
-            for v in range(V):
-                s_prev[e, v] = state[e, v, 8]
-                if has_ch:
-                    for k in range(3):
-                        sent_from[e, v, k] = state[e, v, k]
+        start_of_step(state, has_ch, sent_from, s_prev)
         ck.step_serial(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds,
                        nsamp, lengths, nsub, track)  # fmt: skip
         # 2. channel
@@ -149,9 +185,10 @@ if tk.HAVE_NUMBA:
         # 5. formation
         (has_form, l0, lat_d, alt, psi0, ftab, flen, fds, fnsamp, fkmax, delta, dist, slot,
          leader, failed, sigma_lead) = form  # fmt: skip
+        sigma_lo, sigma_hi = cov[1], cov[2]
+        leader_sigma(ob, leader, has_form, sigma_lead, sigma_lo, sigma_hi)
         if has_form:
             for e in range(E):
-                sigma_lead[e] = ob[e, leader[e], 10]
                 for v in range(V):
                     for k in range(3):
                         slot[e, v, k] = np.nan
@@ -160,10 +197,6 @@ if tk.HAVE_NUMBA:
         # 6. coverage
         (seen, sigma_lo, sigma_hi, bin_xyz, stride, pad, window, n_bins, bins_env, width, reach,
          axis_h, axis_z, cos2, range2, hits) = cov  # fmt: skip
-        for e in range(E):
-            s1 = ob[e, leader[e], 10]
-            sigma_lo[e] = min(sigma_lo[e], s1)
-            sigma_hi[e] = max(sigma_hi[e], s1)
         q = state[:, :, 0:3]
         psi = state[:, :, 3]
         sigma = ob[:, :, 10]
@@ -188,21 +221,10 @@ if tk.HAVE_NUMBA:
                         ncmd, bits, bits_scale, delta, dist, codes, stacked, fout,
                         bout)  # fmt: skip
         # 8. episode ends
-        step_count, max_steps, on_ground, on_coll, terminated, truncated, end = done
-        for e in range(E):
-            lead = leader[e]
-            p = pidx[e, lead]
-            reached = state[e, lead, 8] >= lengths[p]
-            term = reached
-            for v in range(V):
-                if bout[2, e, v] or (on_ground and bout[0, e, v]) or (on_coll and bout[1, e, v]):
-                    term = True
-            end[e] = reached
-            terminated[e] = term
-            truncated[e] = step_count[e] >= max_steps[e]
+        episode_ends(state, leader, pidx, lengths, bout, done)
 
 else:  # pragma: no cover - exercised on machines without numba
-    fused_step = leader_failure = None
+    fused_step = leader_failure = start_of_step = leader_sigma = episode_ends = None
 
 
 def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) -> None:
@@ -213,11 +235,8 @@ def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) ->
     state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp, lengths, nsub, track = (
         dyn
     )
-    E = state.shape[0]
     has_ch, sent_from, s_prev = chan[0], chan[1], chan[2]
-    s_prev[...] = state[..., 8]
-    if has_ch:
-        sent_from[...] = state[..., 0:3]
+    start_of_step(state, has_ch, sent_from, s_prev)
     ck.step_parallel(state, cmd, current, pidx, prm, code, integ, dt, tab, kmax, ds, nsamp,
                      lengths, nsub, track)  # fmt: skip
     if has_ch and chan[-1][0]:  # airtime mode
@@ -237,16 +256,12 @@ def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) ->
                               own_dim, obs)  # fmt: skip
     (has_form, l0, lat_d, alt, psi0, ftab, flen, fds, fnsamp, fkmax, delta, dist, slot, leader,
      failed, sigma_lead) = form  # fmt: skip
-    rows = np.arange(E)
-    s1 = ob[rows, leader, 10]
+    seen, sigma_lo, sigma_hi = cov[:3]
+    leader_sigma(ob, leader, has_form, sigma_lead, sigma_lo, sigma_hi)
     if has_form:
-        sigma_lead[...] = s1
         slot[...] = np.nan
         tk.formation(sigma_lead, pipe_idx, state, l0, lat_d, alt, psi0, ftab, flen, fds, fnsamp,
                      fkmax, delta, dist, slot, leader, failed)  # fmt: skip
-    seen, sigma_lo, sigma_hi = cov[:3]
-    np.minimum(sigma_lo, s1, out=sigma_lo)
-    np.maximum(sigma_hi, s1, out=sigma_hi)
     _update_parallel(seen, state[:, :, 0:3], state[:, :, 3], ob[:, :, 10], ob[:, :, 3], pipe_idx,
                      *cov[3:])  # fmt: skip
     (cos_e, ptab, pkmax, pds, pnsamp, plengths, slope, coll_d, near_d, span, lost_d, prog_scale,
@@ -258,15 +273,7 @@ def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) ->
                       coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev, True, track, tab,
                       kmax, ds, nsamp, lengths, pidx, psi0, plevel, act, ncmd, bits, bits_scale,
                       delta, dist, codes, stacked, fout, bout)  # fmt: skip
-    step_count, max_steps, on_ground, on_coll, terminated, truncated, end = done
-    end[...] = state[rows, leader, 8] >= lengths[pidx[rows, leader]]
-    term = end | bout[2].any(axis=1)
-    if on_ground:
-        term |= bout[0].any(axis=1)
-    if on_coll:
-        term |= bout[1].any(axis=1)
-    terminated[...] = term
-    truncated[...] = step_count >= max_steps
+    episode_ends(state, leader, pidx, lengths, bout, done)
 
 
 def _drop_stale_cache() -> None:
