@@ -134,3 +134,49 @@ def test_reevaluate_rewrites_the_evaluation_and_the_registry(tmp_path):
     assert yaml.safe_load(text)[name]["test"]["mean_abs_y_e_m"] == pytest.approx(true, rel=1e-6)
     with pytest.raises(FileNotFoundError, match="not_shipped"):
         ship_mod.reevaluate("not_shipped", dest=tmp_path)
+
+
+def test_ship_refuses_a_model_that_loses_a_vehicle(tmp_path):
+    """A run whose validation and test episodes lose the vehicle (its config's start noise
+    raised far beyond the lost distance) is not shipped: the error names the episodes, nothing is
+    written; the same run with its own config ships (the check is what refuses)."""
+    import shutil
+
+    from test_train import tiny_config, train_tiny
+
+    run = train_tiny(tmp_path, "tiny", tiny_config("pipeline"))
+    assert ship_mod.unsafe_episodes(run / "best_model.zip") == []
+    unsafe = tmp_path / "unsafe"
+    shutil.copytree(run, unsafe)
+    cfg = yaml.safe_load((unsafe / "config.yaml").read_text())
+    cfg["eval"]["options"]["position_noise_m"] = 5000.0  # starts far beyond lost_distance_m
+    (unsafe / "config.yaml").write_text(yaml.safe_dump(cfg))
+    dest = tmp_path / "pretrained"
+    dest.mkdir()
+    with pytest.raises(ship_mod.UnsafeModelError, match="refusing to ship") as err:
+        ship_mod.ship(unsafe, "unsafe_ppo", episodes=1, dest=dest)
+    n_val, n_test = cfg["eval"]["episodes"], cfg["eval"]["test_episodes"]
+    assert len(err.value.episodes) == n_val + n_test
+    assert err.value.episodes[0] == f"validation episode seed {cfg['eval']['seed']}: lost vehicle"
+    assert f"test episode seed {cfg['eval']['test_seed']}: lost vehicle" in str(err.value)
+    assert not (dest / "unsafe_ppo").exists() and not (dest / "registry.yaml").exists()
+    ship_mod.ship(run, "safe_ppo", episodes=1, dest=dest)
+    assert (dest / "safe_ppo" / "model.zip").is_file()
+
+
+def test_episode_failures_names_each_failure_of_each_episode():
+    """episode_failures reads the rollout's per-step flags, only at recorded steps."""
+    from types import SimpleNamespace
+
+    T, E, V = 4, 3, 2
+    flags = {k: np.zeros((T, E, V), dtype=bool) for k in ("collision", "grounded", "lost_vehicle")}
+    active = np.ones((T, E), dtype=bool)
+    active[2:, 2] = False  # episode 2 ended after 2 steps
+    flags["collision"][1, 0, 1] = True
+    flags["grounded"][3, 0, 0] = True
+    flags["lost_vehicle"][3, 2, 0] = True  # after episode 2's end: not recorded
+    ro = SimpleNamespace(**flags, active=active, lengths=np.array([4, 4, 2]),
+                         lost=np.zeros(E, dtype=bool))  # fmt: skip
+    assert ship_mod.episode_failures(ro) == [["collision", "grounding"], [], []]
+    ro.lost = np.array([False, True, False])  # failed without a per-step flag
+    assert ship_mod.episode_failures(ro)[1] == ["lost vehicle"]

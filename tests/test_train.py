@@ -591,6 +591,9 @@ def test_every_shipped_config_trains_and_evaluates(tmp_path, name):
     sets = small + ["env.options.episode_length_s=5.0", "eval.every_steps=128",
                     "eval.test_episodes=1", "checkpoint_every_steps=0",
                     "tensorboard=false"]  # fmt: skip
+    if raw.get("pretrain") is not None:  # a small warm start: 256 expert steps, one epoch
+        sets += ["pretrain.steps=256", "pretrain.epochs=1", "pretrain.holdout_envs=1",
+                 "pretrain.dagger_steps=64"]  # fmt: skip
     argv = ["--config", str(CONFIG_DIR / name), "--out", str(tmp_path / "run"),
             "--total-timesteps", "256", "--num-envs", "2", "--eval-episodes", "1",
             "--no-progress-bar"]  # fmt: skip

@@ -27,6 +27,10 @@
   replay buffer (``replay_buffer_<steps>.pkl``, only the latest kept).
   :func:`latest_checkpoint` finds the newest one for ``--resume``.
 
+* :class:`WallTimeCallback` stops training once ``limit_s`` seconds of wall time have passed
+  since its construction (config ``max_wall_time_s``; checked at every step, so PPO stops
+  inside a rollout and skips its update, SAC after the step).
+
 Every callback appends to its files when they already exist (``append=True``), after dropping
 rows logged past the step the run resumes from.
 """
@@ -53,6 +57,7 @@ __all__ = [
     "EnvTermsCallback",
     "EpisodeLogCallback",
     "PeriodicEvalCallback",
+    "WallTimeCallback",
     "latest_checkpoint",
     "truncate_log",
 ]
@@ -356,3 +361,20 @@ class CheckpointCallback(BaseCallback):
         self.saved.append(steps)
         self.log(f"[checkpoint @ {steps} steps] {path}")
         return Checkpoint(steps, path, vn_path, rb_path)
+
+
+class WallTimeCallback(BaseCallback):
+    """Stop ``model.learn`` once ``limit_s`` seconds (wall clock, from construction or from
+    ``start``, a ``time.perf_counter()`` reading) have passed; ``stopped`` says whether it did."""
+
+    def __init__(self, limit_s: float, start: float | None = None):
+        super().__init__()
+        self.limit_s = float(limit_s)
+        self.start = time.perf_counter() if start is None else float(start)
+        self.stopped = False
+
+    def _on_step(self) -> bool:
+        if time.perf_counter() - self.start >= self.limit_s:
+            self.stopped = True
+            return False
+        return True

@@ -39,6 +39,10 @@ Layout (see ``train/configs/*.yaml`` for commented examples)::
     checkpoint_every_steps: 100000  # checkpoints/model_<steps>.zip every this many transitions
                                 # (0: only at the end); --resume continues from the newest
     tensorboard: true           # SB3's logger writes TensorBoard logs into OUT/tensorboard
+    pretrain: null              # behaviour cloning from the analytic law before PPO (keys:
+                                # train.pretrain.PretrainSpec; env.kind pipeline, PPO only)
+    max_wall_time_s: null       # stop training after this many seconds of wall time (checked
+                                # every step; for comparisons at equal wall time), null: never
     eval:
       episodes: 16              # seeded episodes, trained policy vs the analytic controller
       every_steps: 0            # also evaluate during training every this many steps (0: never)
@@ -74,6 +78,7 @@ from typing import Any
 
 import numpy as np
 
+from auv_envs.core.validation import check_range
 from baselines import config_files
 from baselines.config_files import (  # noqa: F401 (parse_override re-exported)
     check_keys,
@@ -90,6 +95,7 @@ from baselines.env_options import (
     resolve_device,
     split_residual,
 )
+from train.pretrain import PretrainSpec
 
 __all__ = [
     "RESIDUAL_BASE",
@@ -118,9 +124,10 @@ ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "Leak
 
 TOP_KEYS = {"env", "algo", "total_timesteps", "num_envs", "seed", "device", "verbose", "eval"}
 TOP_KEYS |= {"normalize_reward", "torch_threads", "checkpoint_every_steps", "tensorboard"}
-TOP_KEYS |= {"normalize_observation"}
+TOP_KEYS |= {"normalize_observation", "max_wall_time_s", "pretrain"}
 ENV_KEYS = {"kind", "options", "leader_variant", "gate", "mirror_lanes"}
 ALGO_KEYS = {"name", "policy", "hyperparameters", "policy_kwargs"}
+PRETRAIN_KEYS = set(PretrainSpec.__dataclass_fields__)
 EVAL_KEYS = {"episodes", "every_steps", "seed", "options", "select", "test_seed", "test_episodes"}
 #: constructor arguments that the program sets itself (not hyperparameters)
 _RESERVED = {"self", "policy", "env", "policy_kwargs", "seed", "device", "verbose"}
@@ -137,6 +144,7 @@ DEFAULTS: dict[str, Any] = {
     "torch_threads": 1,
     "checkpoint_every_steps": 100_000,
     "tensorboard": True,
+    "max_wall_time_s": None,
 }
 EVAL_DEFAULTS: dict[str, Any] = {
     "episodes": 8,
@@ -341,6 +349,10 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
     for key in ("normalize_reward", "normalize_observation", "tensorboard"):
         if not isinstance(out[key], bool):
             raise ValueError(f"{key} must be true or false, got {out[key]!r}")
+    if out["max_wall_time_s"] is not None:
+        out["max_wall_time_s"] = check_range(
+            "max_wall_time_s", out["max_wall_time_s"], 1.0, 1e7, unit="s"
+        )
     if not isinstance(out["device"], str):
         raise ValueError(f"device must be a string such as 'cpu', got {out['device']!r}")
     ev = as_mapping("eval", cfg.get("eval"))
@@ -369,6 +381,10 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
         )
     check_env_options(kind, {**env["options"], **ev["options"]}, "eval.options")
     out["eval"] = ev
+    if cfg.get("pretrain") is not None:
+        spec = PretrainSpec.from_mapping(cfg["pretrain"])
+        spec.check_run(out)
+        out["pretrain"] = spec.as_dict()
     return out
 
 
@@ -382,7 +398,7 @@ def load_config(path: str | Path, overrides: Mapping[str, Any] | None = None) ->
 
 
 #: sections of the config whose keys are fixed (deeper sections are checked by resolve_config)
-_SECTION_KEYS = {"env": ENV_KEYS, "algo": ALGO_KEYS, "eval": EVAL_KEYS}
+_SECTION_KEYS = {"env": ENV_KEYS, "algo": ALGO_KEYS, "eval": EVAL_KEYS, "pretrain": PRETRAIN_KEYS}
 _OPEN_SECTIONS = {
     "env.options",
     "env.gate",

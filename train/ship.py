@@ -13,7 +13,13 @@
   (seeds ``eval.test_seed + i`` of the config) with the package versions; re-running that
   evaluation (:func:`evaluate_shipped`) reproduces it (``tests/test_pretrained.py``);
 
-and adds ``NAME`` to ``agents/pretrained/registry.yaml`` with the description, the env kind,
+Safety first: before anything is written, the model flies every validation episode (seeds
+``eval.seed + i``, ``eval.episodes`` of them) and every test episode (``eval.test_seed + i``,
+``eval.test_episodes``) of its config (:func:`unsafe_episodes`); if any of them collides,
+grounds or loses a vehicle, nothing ships and the ``ValueError`` names those episodes (split,
+seed, what happened).
+
+It then adds ``NAME`` to ``agents/pretrained/registry.yaml`` with the description, the env kind,
 the algorithm, the seed, the step count and the evaluation figures. An existing ``NAME`` is
 replaced only with ``--overwrite``.
 """
@@ -33,7 +39,16 @@ from baselines.cli import ArgumentParser, check_out_dir, run_main
 from baselines.config_files import load_yaml, save_yaml
 from train.config import json_safe, package_versions
 
-__all__ = ["MAX_MODEL_BYTES", "evaluate_shipped", "main", "reevaluate", "save_registry", "ship"]
+__all__ = [
+    "MAX_MODEL_BYTES",
+    "UnsafeModelError",
+    "evaluate_shipped",
+    "unsafe_episodes",
+    "main",
+    "reevaluate",
+    "save_registry",
+    "ship",
+]
 
 MAX_MODEL_BYTES = 5 * 1024 * 1024
 #: figures of the evaluation copied into the registry
@@ -82,6 +97,72 @@ def evaluate_shipped(folder: Path, episodes: int | None = None) -> dict[str, Any
     return policy_metrics(cfg, task, policy, int(ev["test_seed"]) + np.arange(episodes))
 
 
+#: per-step failure flags of a rollout (baselines.evaluation.Rollout) and their names
+_FAILURES = (
+    ("collision", "collision"),
+    ("grounded", "grounding"),
+    ("lost_vehicle", "lost vehicle"),
+)
+
+
+class UnsafeModelError(ValueError):
+    """A model that collided, grounded or lost a vehicle in some evaluation episode
+    (``episodes``: one line per such episode) is not shipped."""
+
+    def __init__(self, run: Path, episodes: list[str]):
+        self.episodes = list(episodes)
+        super().__init__(
+            f"refusing to ship {run}: its model collided, grounded or lost a vehicle in "
+            f"{len(episodes)} validation/test episode(s): {'; '.join(episodes)}"
+        )
+
+
+def episode_failures(ro) -> list[list[str]]:
+    """Per episode of the rollout ``ro``: the failures (``collision``, ``grounding``, ``lost
+    vehicle``) that happened at a recorded step, in that order (empty: a safe episode)."""
+    out: list[list[str]] = [[] for _ in range(ro.lengths.shape[0])]
+    for attr, label in _FAILURES:
+        flag = getattr(ro, attr)
+        if flag is None:
+            continue
+        ever = (flag & ro.active[..., None]).any(axis=(0, 2))
+        for e in np.flatnonzero(ever):
+            out[e].append(label)
+    for e in np.flatnonzero(ro.lost):  # the episode ended in a failure (also without flags)
+        if not out[e]:
+            out[e].append("lost vehicle")
+    return out
+
+
+def unsafe_episodes(model_path: Path) -> list[str]:
+    """Fly the model ``model_path`` (``model.zip`` / ``best_model.zip`` of a run, its
+    ``config.yaml`` beside it) on every validation and test episode of its config; one line
+    per episode that collided, grounded or lost a vehicle (``"test episode seed 50003:
+    collision"``), empty when all were safe."""
+    import torch
+
+    from agents.trained import TrainedPolicy
+    from baselines.env_factory import make_eval_task
+    from baselines.evaluation import run_episodes
+
+    model_path = Path(model_path)
+    cfg = load_yaml(model_path.parent / "config.yaml")
+    ev, env = cfg["eval"], cfg["env"]
+    n_test = ev.get("test_episodes") or ev["episodes"]
+    torch.set_num_threads(1)
+    bad: list[str] = []
+    for split, first, n in (("validation", ev["seed"], ev["episodes"]),
+                            ("test", ev.get("test_seed", 50_000), n_test)):  # fmt: skip
+        n = int(n)
+        task = make_eval_task(env["kind"], n, {**env["options"], **ev["options"]})
+        seeds = int(first) + np.arange(n)
+        ro = run_episodes(task, TrainedPolicy.load(model_path, task), seeds)
+        for seed, what in zip(seeds, episode_failures(ro), strict=True):
+            if what:
+                bad.append(f"{split} episode seed {int(seed)}: {', '.join(what)}")
+    return bad
+
+
 def _read_registry(path: Path) -> dict[str, Any]:
     """The registry's entries (an absent or empty file: none); ``ValueError`` if it is not a
     mapping."""
@@ -124,6 +205,9 @@ def ship(run: Path, name: str, which: str = "best", description: str | None = No
         raise ValueError(f"{folder} exists: --overwrite replaces it")
     registry_path = dest / "registry.yaml"
     registry = _read_registry(registry_path)  # before anything is written
+    unsafe = unsafe_episodes(src)
+    if unsafe:
+        raise UnsafeModelError(run, unsafe)
     if folder.exists():
         if not (folder / "model.zip").is_file():
             raise ValueError(

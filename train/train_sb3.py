@@ -104,6 +104,7 @@ RESUME_KEYS = (
     "tensorboard",
     "torch_threads",
     "eval",
+    "max_wall_time_s",
 )
 #: what a folder holds when it already has a training run
 RUN_FILES = ("config.yaml", "model.zip", "checkpoints")
@@ -494,6 +495,7 @@ def train(plan: Plan) -> dict[str, Any]:
         EnvTermsCallback,
         EpisodeLogCallback,
         PeriodicEvalCallback,
+        WallTimeCallback,
     )
     from train.plots import plot_learning_curve
 
@@ -503,6 +505,7 @@ def train(plan: Plan) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(cfg["torch_threads"])
+    t_start = time.perf_counter()  # max_wall_time_s counts the warm start too
     set_random_seed(seed + (ckpt.steps if ckpt is not None else 0))
     venv = _build_env(cfg, ckpt)
     model = _build_model(cfg, venv, ckpt)
@@ -513,6 +516,19 @@ def train(plan: Plan) -> dict[str, Any]:
         _clear_run(out)
     save_yaml(cfg, out / "config.yaml")
     model.set_logger(_make_logger(cfg, out))
+    warm = None
+    if cfg.get("pretrain") is not None and ckpt is None:
+        from train.pretrain import PretrainSpec, pretrain
+
+        print("behaviour cloning from the analytic law (pretrain) ...", flush=True)
+        warm = pretrain(model, venv, PretrainSpec(**cfg["pretrain"]), seed)
+        (out / "pretrain.json").write_text(json.dumps(json_safe(warm), indent=2))
+        print(
+            f"pretrain: held-out action MSE to the expert {warm['heldout_mse_before']:.4f} -> "
+            f"{warm['heldout_mse_after']:.4f} (constant prediction "
+            f"{warm['heldout_mse_constant']:.4f}) in {warm['wall_time_s']:.1f} s",
+            flush=True,
+        )
     resumed = ckpt is not None
     episodes_cb = EpisodeLogCallback(out / "train_log.csv", append=resumed)
     periodic = PeriodicEvalCallback(
@@ -526,6 +542,10 @@ def train(plan: Plan) -> dict[str, Any]:
     )
     checkpoints = CheckpointCallback(out / "checkpoints", cfg["checkpoint_every_steps"])
     callbacks = [episodes_cb, periodic, EnvTermsCallback(venv), checkpoints]
+    clock = None
+    if cfg.get("max_wall_time_s") is not None:
+        clock = WallTimeCallback(cfg["max_wall_time_s"], start=t_start)
+        callbacks.append(clock)
     start = int(model.num_timesteps)
     what = f"resuming at {start} steps" if resumed else "training"
     print(
@@ -596,6 +616,8 @@ def train(plan: Plan) -> dict[str, Any]:
         "versions": _versions(),
         "device": cfg["device"],
         "command": plan.command,
+        "stopped_by_wall_time": bool(clock is not None and clock.stopped),
+        "pretrain": warm,
     }
     (out / "eval.json").write_text(json.dumps(json_safe(result), indent=2))
     plot_learning_curve(
