@@ -29,13 +29,14 @@ on first use).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from auv_envs.control import PATH_VARIANTS, VARIANTS
+from auv_envs.control import PATH_VARIANTS, VARIANTS, PathFollowingGains
 from auv_envs.control.analytic import AnalyticCore, mission_speed_source
 
 __all__ = [
@@ -49,7 +50,7 @@ __all__ = [
 #: default bound of the learned correction, as a fraction of the normalised action range
 DEFAULT_SCALE = 0.2
 MAX_SCALE = 2.0
-_SPEC_KEYS = ("scale", "variant", "path_variant")
+_SPEC_KEYS = ("scale", "variant", "path_variant", "path_gains", "k_v")
 
 
 @dataclass(frozen=True)
@@ -61,11 +62,18 @@ class ResidualSpec:
             action component by at most 0.2, a tenth of its range).
         variant: the analytic speed law, ``"paper"`` or ``"feedforward"``.
         path_variant: the analytic path-following law, ``"paper"`` or ``"current_aware"``.
+        path_gains: the analytic law's path-following gains (a mapping of
+            :class:`auv_envs.control.PathFollowingGains` fields but ``k1``, which is the env's
+            ``virtual_target_gain``), e.g. the tuned ones of
+            ``baselines/configs/tuned/analytic.yaml``; None: the paper's.
+        k_v: the followers' speed-adaptation gain (m/s); None: the paper's.
     """
 
     scale: float = DEFAULT_SCALE
     variant: str = "feedforward"
     path_variant: str = "paper"
+    path_gains: Mapping[str, float] | None = None
+    k_v: float | None = None
 
     def __post_init__(self) -> None:
         s = self.scale
@@ -77,6 +85,26 @@ class ResidualSpec:
             raise ValueError(
                 f"residual.path_variant must be one of {PATH_VARIANTS}, got {self.path_variant!r}"
             )
+        if self.path_gains is not None:
+            if not isinstance(self.path_gains, Mapping):
+                raise ValueError(
+                    f"residual.path_gains must be a mapping of gains, got {self.path_gains!r}"
+                )
+            names = {f.name for f in dataclasses.fields(PathFollowingGains)} - {"k1"}
+            bad = sorted(set(self.path_gains) - names)
+            if bad:
+                raise ValueError(
+                    f"residual.path_gains: unknown gain(s) {bad}; accepted: {sorted(names)} "
+                    "(k1 is the env's virtual_target_gain)"
+                )
+            PathFollowingGains(**self.path_gains)  # range checks, naming the gain
+            object.__setattr__(
+                self, "path_gains", {k: float(v) for k, v in self.path_gains.items()}
+            )
+        if self.k_v is not None:
+            k = self.k_v
+            if isinstance(k, bool) or not isinstance(k, (int, float)) or not 0 < k < 1e3:
+                raise ValueError(f"residual.k_v must be a number in (0, 1000) m/s, got {k!r}")
 
     @classmethod
     def from_mapping(cls, raw: Mapping[str, Any] | None) -> ResidualSpec:
@@ -93,11 +121,35 @@ class ResidualSpec:
         return cls(**dict(raw))
 
     def as_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "scale": float(self.scale),
             "variant": self.variant,
             "path_variant": self.path_variant,
         }
+        if self.path_gains is not None:
+            out["path_gains"] = dict(self.path_gains)
+        if self.k_v is not None:
+            out["k_v"] = float(self.k_v)
+        return out
+
+    def gains_for(self, task) -> dict[str, Any]:
+        """``path_gains`` / ``k_v`` keyword arguments of :class:`AnalyticCore` on ``task``:
+        ``k1`` set to the simulator's ``virtual_target_gain`` and ``v_max`` raised to the
+        mission's speed limit where that is higher (as ``baselines.tune`` does for the tuned
+        baselines); empty for the paper's gains."""
+        kw: dict[str, Any] = {}
+        if self.path_gains is not None:
+            from auv_envs.control.analytic import mission_speed_limit
+            from auv_envs.core.pipelines import make_pipeline
+
+            sim = task.options.sim
+            g = PathFollowingGains(**{**self.path_gains, "k1": float(sim.virtual_target_gain)})
+            spec = sim.pipeline if sim.pipelines is None else sim.pipelines[0]
+            limit = mission_speed_limit(task.options, make_pipeline(spec, sim.table_spacing_m))
+            kw["path_gains"] = dataclasses.replace(g, v_max=max(g.v_max, limit))
+        if self.k_v is not None:
+            kw["k_v"] = float(self.k_v)
+        return kw
 
 
 def compose(analytic: np.ndarray, learned: np.ndarray, scale: float) -> np.ndarray:
@@ -144,6 +196,7 @@ class ResidualAnalytic:
             spec.variant,
             path_variant=spec.path_variant,
             leader_speed_source=mission_speed_source(task),
+            **spec.gains_for(task),
         )
 
     def act(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:

@@ -126,6 +126,12 @@ def test_a_run_with_pretrain_trains_and_reports_the_warm_start(tmp_path):
     assert train_sb3.main(argv) == 0
     warm = json.loads((tmp_path / "run" / "pretrain.json").read_text())
     assert warm["expert_transitions"] == 400
+    best = json.loads((tmp_path / "run" / "best.json").read_text())
+    # the cloned policy was the first best model: PPO's replaced it only if better on validation
+    if best["timesteps"] == 0:
+        assert best["validation"] == warm["validation"]
+    else:
+        assert best["value"] <= warm["validation"]["mean_abs_y_e_m"]
     result = json.loads((tmp_path / "run" / "eval.json").read_text())
     assert result["training"]["pretrain"]["heldout_mse_after"] == warm["heldout_mse_after"]
     assert result["timesteps"] == 256 and not result["training"]["stopped_by_wall_time"]

@@ -67,6 +67,10 @@ def test_compose_bounds_the_correction():
         ({"variant": "fast"}, ["residual.variant", "feedforward"]),
         ({"path_variant": "x"}, ["residual.path_variant", "current_aware"]),
         ({"scal": 0.1}, ["unknown key", "scal", "scale"]),
+        ({"path_gains": {"k1": 1.0}}, ["residual.path_gains", "k1", "virtual_target_gain"]),
+        ({"path_gains": {"k2": -1.0}}, ["k2"]),
+        ({"path_gains": [1.0]}, ["residual.path_gains", "mapping"]),
+        ({"k_v": 0}, ["residual.k_v"]),
     ],
 )
 def test_bad_residual_spec_is_named(raw, words):
@@ -267,3 +271,37 @@ def test_residual_configs_resolve():
         cfg = load_config(CONFIG_DIR / name)
         assert cfg["env"]["kind"] == kind
         assert ResidualSpec.from_mapping(cfg["env"]["options"]["residual"]).scale == 0.2
+
+
+@pytest.mark.parametrize("vehicle_model", ["kinematic", "dynamic"])
+def test_zero_correction_on_the_tuned_law_is_the_tuned_baseline(vehicle_model):
+    """``residual.path_gains`` (and ``k_v``) set to the shipped tuned gains: a zero correction
+    flies exactly the tuned analytic baseline of baselines.tune (k1 and v_max as it sets them),
+    on both vehicle models (the dynamic one through its inner loop, forces and moment)."""
+    from baselines.config_files import load_yaml
+    from baselines.tune import TUNED_DIR, _with_k1, load_tuned
+
+    gains = dict(load_yaml(TUNED_DIR / "analytic.yaml")["gains"])
+    k_v = gains.pop("k_v")
+    kind = "pipeline_residual"
+    opts = {**_opts(kind, "current_aware"), "vehicle_model": vehicle_model}
+    opts["residual"] = {**opts["residual"], "path_gains": gains, "k_v": k_v}
+    cfg = resolve_config({"env": {"kind": kind, "options": opts}, "algo": {"name": "PPO"}})
+    model = _zero_model(make_train_env(kind, 1, opts, seed=0))
+    task_r, task_a = make_eval_task(kind, 2, opts), make_eval_task(kind, 2, opts)
+    pol = TrainedPolicy(model, task_r, cfg)
+    kw = load_tuned("analytic")
+    kw["path_gains"] = _with_k1(kw["path_gains"], task_a)
+    ref = AnalyticPolicy(task_a, variant="feedforward", path_variant="current_aware", **kw)
+    paper = AnalyticPolicy(make_eval_task(kind, 2, opts), variant="feedforward",
+                           path_variant="current_aware")  # fmt: skip
+    obs_r, _ = task_r.reset(seeds=[3, 4])
+    obs_a, _ = task_a.reset(seeds=[3, 4])
+    differs = False
+    for _ in range(10):
+        a_r, a_a = pol.act(obs_r), ref.act(obs_a)
+        np.testing.assert_array_equal(a_r, a_a)
+        differs |= not np.array_equal(a_a, paper.act(obs_a))
+        obs_r, *_ = task_r.step(a_r)
+        obs_a, *_ = task_a.step(a_a)
+    assert differs  # the tuned gains are not the paper's

@@ -522,14 +522,22 @@ def train(plan: Plan) -> dict[str, Any]:
 
         print("behaviour cloning from the analytic law (pretrain) ...", flush=True)
         warm = pretrain(model, venv, PretrainSpec(**cfg["pretrain"]), seed)
+        # the cloned policy on the validation episodes: the first candidate for best model (PPO's
+        # models must beat it to replace it)
+        warm["validation"] = evaluate_policies(cfg, model, analytic=False, task=eval_task)[
+            "trained"
+        ]
+        _save_best(out, model, warm["validation"], ev["select"])
         (out / "pretrain.json").write_text(json.dumps(json_safe(warm), indent=2))
         print(
             f"pretrain: held-out action MSE to the expert {warm['heldout_mse_before']:.4f} -> "
             f"{warm['heldout_mse_after']:.4f} (constant prediction "
-            f"{warm['heldout_mse_constant']:.4f}) in {warm['wall_time_s']:.1f} s",
+            f"{warm['heldout_mse_constant']:.4f}) in {warm['wall_time_s']:.1f} s; validation "
+            f"mean |y_e| {warm['validation']['mean_abs_y_e_m']:.4f} m (the best model so far)",
             flush=True,
         )
     resumed = ckpt is not None
+    prior = None if warm is None else warm["validation"]
     episodes_cb = EpisodeLogCallback(out / "train_log.csv", append=resumed)
     periodic = PeriodicEvalCallback(
         out / "eval_log.csv",
@@ -538,7 +546,7 @@ def train(plan: Plan) -> dict[str, Any]:
         append=resumed,
         select=ev["select"],
         on_best=lambda m, metrics: _save_best(out, m, metrics, ev["select"]),
-        best=(_previous_best(out) or {}).get("validation") if resumed else None,
+        best=(_previous_best(out) or {}).get("validation") if resumed else prior,
     )
     checkpoints = CheckpointCallback(out / "checkpoints", cfg["checkpoint_every_steps"])
     callbacks = [episodes_cb, periodic, EnvTermsCallback(venv), checkpoints]
