@@ -180,3 +180,20 @@ def test_episode_failures_names_each_failure_of_each_episode():
     assert ship_mod.episode_failures(ro) == [["collision", "grounding"], [], []]
     ro.lost = np.array([False, True, False])  # failed without a per-step flag
     assert ship_mod.episode_failures(ro)[1] == ["lost vehicle"]
+
+
+def test_the_force_level_model_flies_the_dynamic_vehicle_only():
+    """ppo_pipeline_dynamic_residual acts on the surge and sway forces and the yaw moment (3
+    normalised commands) of vehicle_model="dynamic"; a kinematic env (2 commands) is refused."""
+    name = "ppo_pipeline_dynamic_residual"
+    cfg = _config(name)
+    assert cfg["env"]["options"]["vehicle_model"] == "dynamic"
+    opts = {**cfg["env"]["options"], "episode_length_s": 10.0}
+    task = make_eval_task(cfg["env"]["kind"], 2, opts)
+    policy = TrainedPolicy.load(name, task)
+    obs, _ = task.reset(seeds=[5, 6])
+    a = policy.act(obs)
+    assert a.shape == (2, 1, 3) and np.all(np.abs(a) <= 1.0)
+    kinematic = make_eval_task(cfg["env"]["kind"], 1, {**opts, "vehicle_model": "kinematic"})
+    with pytest.raises(ValueError, match="space"):
+        TrainedPolicy.load(name, kinematic)

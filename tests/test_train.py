@@ -269,8 +269,8 @@ def test_shipped_configs_resolve():
     from train.config import CONFIG_DIR, load_config
 
     names = {p.name for p in CONFIG_DIR.glob("*.yaml")}
-    assert {"ppo_pipeline.yaml", "sac_pipeline.yaml", "ppo_formation_follower.yaml",
-            "ppo_formation_shared.yaml"} <= names  # fmt: skip
+    assert {"ppo_pipeline.yaml", "ppo_pipeline_dynamic.yaml", "ppo_formation_follower.yaml",
+            "ppo_formation_shared.yaml", "ppo_pipeline_dynamic_residual.yaml"} <= names  # fmt: skip
     for name in sorted(names):
         if yaml.safe_load((CONFIG_DIR / name).read_text()).get("trainer") == "rllib":
             continue  # train.train_rllib's configs have their own keys

@@ -93,6 +93,25 @@ ppo_pipeline:
     mean_return: -234.82020284084734
     lost_frac: 0.0
     failed_frac: 0.0
+ppo_pipeline_dynamic_residual:
+  description: 'PPO residual at the force level (vehicle_model dynamic, fully actuated):
+    the tuned current-aware analytic law through its inner loop plus a correction
+    of at most 0.2 per action (seed 3 of 3, best validation model)'
+  kind: pipeline_residual
+  algo: PPO
+  seed: 3
+  timesteps: 100000
+  model: best
+  test_episodes: 4
+  test:
+    mean_abs_y_e_m: 0.25009001920914964
+    steady_abs_y_e_m: 0.033602750653924256
+    mean_abs_delta_s_m: null
+    bits_per_s: null
+    fleet_bits_per_s: null
+    mean_return: 881.7551056396885
+    lost_frac: 0.0
+    failed_frac: 0.0
 ppo_pipeline_residual:
   description: 'PPO residual: the current-aware analytic law plus a correction of
     at most 0.2 per action (seed 1)'
