@@ -69,6 +69,13 @@ def test_shipped_model_reproduces_its_evaluation(name):
             assert again[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
 
 
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_model_is_safe_on_its_validation_and_test_episodes(name):
+    """What train.ship checks before it ships, held by every shipped model: no validation or
+    test episode of its config collides, grounds or loses a vehicle."""
+    assert ship_mod.unsafe_episodes(PRETRAINED_DIR / name / "model.zip") == []
+
+
 def test_ship_writes_the_layout(tmp_path):
     """train.ship on a tiny run: the folder, the registry entry, the reproducible evaluation."""
     from test_train import tiny_config, train_tiny
