@@ -69,6 +69,13 @@ def test_shipped_model_reproduces_its_evaluation(name):
             assert again[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
 
 
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_model_is_safe_on_its_validation_and_test_episodes(name):
+    """What train.ship checks before it ships, held by every shipped model: no validation or
+    test episode of its config collides, grounds or loses a vehicle."""
+    assert ship_mod.unsafe_episodes(PRETRAINED_DIR / name / "model.zip") == []
+
+
 def test_ship_writes_the_layout(tmp_path):
     """train.ship on a tiny run: the folder, the registry entry, the reproducible evaluation."""
     from test_train import tiny_config, train_tiny
@@ -134,3 +141,66 @@ def test_reevaluate_rewrites_the_evaluation_and_the_registry(tmp_path):
     assert yaml.safe_load(text)[name]["test"]["mean_abs_y_e_m"] == pytest.approx(true, rel=1e-6)
     with pytest.raises(FileNotFoundError, match="not_shipped"):
         ship_mod.reevaluate("not_shipped", dest=tmp_path)
+
+
+def test_ship_refuses_a_model_that_loses_a_vehicle(tmp_path):
+    """A run whose validation and test episodes lose the vehicle (its config's start noise
+    raised far beyond the lost distance) is not shipped: the error names the episodes, nothing is
+    written; the same run with its own config ships (the check is what refuses)."""
+    import shutil
+
+    from test_train import tiny_config, train_tiny
+
+    run = train_tiny(tmp_path, "tiny", tiny_config("pipeline"))
+    assert ship_mod.unsafe_episodes(run / "best_model.zip") == []
+    unsafe = tmp_path / "unsafe"
+    shutil.copytree(run, unsafe)
+    cfg = yaml.safe_load((unsafe / "config.yaml").read_text())
+    cfg["eval"]["options"]["position_noise_m"] = 5000.0  # starts far beyond lost_distance_m
+    (unsafe / "config.yaml").write_text(yaml.safe_dump(cfg))
+    dest = tmp_path / "pretrained"
+    dest.mkdir()
+    with pytest.raises(ship_mod.UnsafeModelError, match="refusing to ship") as err:
+        ship_mod.ship(unsafe, "unsafe_ppo", episodes=1, dest=dest)
+    n_val, n_test = cfg["eval"]["episodes"], cfg["eval"]["test_episodes"]
+    assert len(err.value.episodes) == n_val + n_test
+    assert err.value.episodes[0] == f"validation episode seed {cfg['eval']['seed']}: lost vehicle"
+    assert f"test episode seed {cfg['eval']['test_seed']}: lost vehicle" in str(err.value)
+    assert not (dest / "unsafe_ppo").exists() and not (dest / "registry.yaml").exists()
+    ship_mod.ship(run, "safe_ppo", episodes=1, dest=dest)
+    assert (dest / "safe_ppo" / "model.zip").is_file()
+
+
+def test_episode_failures_names_each_failure_of_each_episode():
+    """episode_failures reads the rollout's per-step flags, only at recorded steps."""
+    from types import SimpleNamespace
+
+    T, E, V = 4, 3, 2
+    flags = {k: np.zeros((T, E, V), dtype=bool) for k in ("collision", "grounded", "lost_vehicle")}
+    active = np.ones((T, E), dtype=bool)
+    active[2:, 2] = False  # episode 2 ended after 2 steps
+    flags["collision"][1, 0, 1] = True
+    flags["grounded"][3, 0, 0] = True
+    flags["lost_vehicle"][3, 2, 0] = True  # after episode 2's end: not recorded
+    ro = SimpleNamespace(**flags, active=active, lengths=np.array([4, 4, 2]),
+                         lost=np.zeros(E, dtype=bool))  # fmt: skip
+    assert ship_mod.episode_failures(ro) == [["collision", "grounding"], [], []]
+    ro.lost = np.array([False, True, False])  # failed without a per-step flag
+    assert ship_mod.episode_failures(ro)[1] == ["lost vehicle"]
+
+
+def test_the_force_level_model_flies_the_dynamic_vehicle_only():
+    """ppo_pipeline_dynamic_residual acts on the surge and sway forces and the yaw moment (3
+    normalised commands) of vehicle_model="dynamic"; a kinematic env (2 commands) is refused."""
+    name = "ppo_pipeline_dynamic_residual"
+    cfg = _config(name)
+    assert cfg["env"]["options"]["vehicle_model"] == "dynamic"
+    opts = {**cfg["env"]["options"], "episode_length_s": 10.0}
+    task = make_eval_task(cfg["env"]["kind"], 2, opts)
+    policy = TrainedPolicy.load(name, task)
+    obs, _ = task.reset(seeds=[5, 6])
+    a = policy.act(obs)
+    assert a.shape == (2, 1, 3) and np.all(np.abs(a) <= 1.0)
+    kinematic = make_eval_task(cfg["env"]["kind"], 1, {**opts, "vehicle_model": "kinematic"})
+    with pytest.raises(ValueError, match="space"):
+        TrainedPolicy.load(name, kinematic)

@@ -269,8 +269,8 @@ def test_shipped_configs_resolve():
     from train.config import CONFIG_DIR, load_config
 
     names = {p.name for p in CONFIG_DIR.glob("*.yaml")}
-    assert {"ppo_pipeline.yaml", "sac_pipeline.yaml", "ppo_formation_follower.yaml",
-            "ppo_formation_shared.yaml"} <= names  # fmt: skip
+    assert {"ppo_pipeline.yaml", "ppo_pipeline_dynamic.yaml", "ppo_formation_follower.yaml",
+            "ppo_formation_shared.yaml", "ppo_pipeline_dynamic_residual.yaml"} <= names  # fmt: skip
     for name in sorted(names):
         if yaml.safe_load((CONFIG_DIR / name).read_text()).get("trainer") == "rllib":
             continue  # train.train_rllib's configs have their own keys
@@ -591,6 +591,9 @@ def test_every_shipped_config_trains_and_evaluates(tmp_path, name):
     sets = small + ["env.options.episode_length_s=5.0", "eval.every_steps=128",
                     "eval.test_episodes=1", "checkpoint_every_steps=0",
                     "tensorboard=false"]  # fmt: skip
+    if raw.get("pretrain") is not None:  # a small warm start: 256 expert steps, one epoch
+        sets += ["pretrain.steps=256", "pretrain.epochs=1", "pretrain.holdout_envs=1",
+                 "pretrain.dagger_steps=64"]  # fmt: skip
     argv = ["--config", str(CONFIG_DIR / name), "--out", str(tmp_path / "run"),
             "--total-timesteps", "256", "--num-envs", "2", "--eval-episodes", "1",
             "--no-progress-bar"]  # fmt: skip
