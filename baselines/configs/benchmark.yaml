@@ -18,6 +18,7 @@ runs:                        # trained policies: shipped models by name (agents/
   - ppo_formation_residual
   - ppo_leader_gate
   - ppo_leader_gate_b10
+  - ppo_pipeline_dynamic_residual
 device: cpu
 quick:                       # the reduced grid of --quick (every scenario and policy); the
   enabled: false             #   --quick flag sets enabled; --episodes still overrides episodes
@@ -185,6 +186,26 @@ scenarios:
       vehicle_model: dynamic
       episode_length_s: 300.0
       start: {positions_m: [[30.0, -30.0, 5.0]], headings_rad: 0.0, speed_mps: 0.1}
+  - name: pipeline_dynamic_random_start  # the dynamic model from 8 m / 0.5 rad start noise on
+    env: pipeline                        # any built-in pipeline in a wandering 0.1 m/s current:
+    split: train                         # the force-level models' training distribution
+    options:
+      pipeline: random
+      vehicle_model: dynamic
+      episode_length_s: 120.0
+      position_noise_m: 8.0
+      current: {mean_speed_mps: 0.1, speed_std_mps: 0.1, max_speed_mps: 0.4,
+                direction_std_rad: 2.0, time_constant_s: 60.0}
+  - name: pipeline_dynamic_cross_current_0p3  # the paper's leader on the dynamic model in a
+    env: pipeline                             # constant 0.3 m/s current flowing north-east
+    split: heldout
+    episodes: 1
+    options:
+      pipeline: paper
+      vehicle_model: dynamic
+      episode_length_s: 300.0
+      start: {positions_m: [[30.0, -30.0, 5.0]], headings_rad: 0.0, speed_mps: 0.1}
+      current: {speed_mps: 0.3, direction_rad: 0.7853982}
   - name: formation_cross_current_0p2  # the paper's mission in a constant 0.2 m/s current
     env: formation
     split: heldout
