@@ -198,3 +198,33 @@ def test_bad_current_specs_name_the_keys(spec, match: str) -> None:
 def test_short_form_values_out_of_range(spec, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         current_config_from_spec(spec)
+
+
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        CurrentConfig(mean_speed_mps=0.4, speed_std_mps=0.1, direction_std_rad=0.7),
+        CurrentConfig(mean_speed_range_mps=(0.1, 0.9), mean_direction_range_rad=(0.0, 6.2832)),
+    ],
+)
+def test_masked_reset_updates_the_cached_velocity_of_its_rows(cfg: CurrentConfig) -> None:
+    """After a masked reset the cached velocity (the reset rows recomputed, in a copy) equals a
+    whole recomputation bit for bit, and an array handed out before stays as it was."""
+    n = 8195  # not a multiple of a SIMD width: the reset rows fall anywhere
+    rng = np.random.default_rng(5)
+    cur = OceanCurrent(cfg, n)
+    cur.reset(None, rng)
+    cur.step(0.1, rng)
+    for k in range(4):
+        before = cur.velocity()
+        kept = before.copy()
+        mask = rng.random(n) < (0.002, 0.3, 0.9, 1.0)[k]
+        cur.reset(mask, rng)
+        if not mask.all():  # kept valid: only the reset rows are recomputed
+            assert cur._velocity is not None and cur._velocity is not before
+        got = cur.velocity()
+        cur._velocity = None
+        want = cur.velocity()
+        assert got.tobytes() == want.tobytes()
+        assert before.tobytes() == kept.tobytes()
+        assert not np.array_equal(got[mask], kept[mask])

@@ -337,7 +337,14 @@ class OceanCurrent:
             direction = direction + cfg.direction_std_rad * rng.standard_normal(n)
         self.speed[idx] = self._saturate(speed)
         self.direction[idx] = direction
-        self._velocity = None
+        if self._velocity is not None and n < self.num_envs:
+            # the other envs' velocities are unchanged: recompute the reset rows only (the same
+            # values as a whole recomputation), in a copy (an array handed out stays as it was)
+            velocity = self._velocity.copy()
+            velocity[idx] = _velocity_of(self.speed[idx], self.direction[idx])
+            self._velocity = velocity
+        else:
+            self._velocity = None
 
     def step(self, dt: float, rng: np.random.Generator) -> None:
         """Advance every env by ``dt`` seconds (exact Gauss-Markov update, then saturation)."""
@@ -361,6 +368,11 @@ class OceanCurrent:
     def velocity(self) -> np.ndarray:
         """Inertial water velocity ``(num_envs, 2)`` = (east, north) components (m/s)."""
         if self._velocity is None:
-            d = self.direction
-            self._velocity = self.speed[:, None] * np.stack((np.cos(d), np.sin(d)), -1)
+            self._velocity = _velocity_of(self.speed, self.direction)
         return self._velocity
+
+
+def _velocity_of(speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """(east, north) water velocity ``(n, 2)`` (m/s) of speeds ``(n,)`` (m/s) and directions
+    ``(n,)`` (rad, CCW from +x); elementwise, so any subset of rows gives the same values."""
+    return speed[:, None] * np.stack((np.cos(direction), np.sin(direction)), -1)
