@@ -228,3 +228,16 @@ def test_masked_reset_updates_the_cached_velocity_of_its_rows(cfg: CurrentConfig
         assert got.tobytes() == want.tobytes()
         assert before.tobytes() == kept.tobytes()
         assert not np.array_equal(got[mask], kept[mask])
+
+
+def test_reset_by_indices_equals_reset_by_mask() -> None:
+    """``reset`` takes the reset envs as a bool mask or as their indices: the same state."""
+    cfg = CurrentConfig(mean_speed_range_mps=(0.1, 0.9), speed_std_mps=0.1, direction_std_rad=0.3)
+    a, b = OceanCurrent(cfg, 50), OceanCurrent(cfg, 50)
+    mask = np.zeros(50, dtype=bool)
+    mask[[3, 17, 49]] = True
+    a.reset(mask, np.random.default_rng(8))
+    b.reset(np.flatnonzero(mask), np.random.default_rng(8))
+    for name in ("speed", "direction", "mean_speed", "mean_direction"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert a.speed[3] != cfg.mean_speed_mps and a.speed[4] == cfg.mean_speed_mps

@@ -415,3 +415,53 @@ def test_reset_rows_reusing_the_buffers_gives_the_same_values(kind) -> None:
         np.testing.assert_array_equal(tasks[0].sim._obs_buffer, tasks[1].sim._obs_buffer)
         for x, y in zip(outs[0][:4], outs[1][:4], strict=True):
             np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("kind", ["single", "formation"])
+def test_reset_rows_reusing_the_last_arrays_gives_the_same_values(kind) -> None:
+    """``reset_rows(..., reuse_buffers=True)`` writes the reset envs' ``last_delta_s`` and
+    ``last_slot_xyz`` in place, and with ``reuse_terms=True`` their reward terms into
+    ``last_terms`` in place: the same values as the copies of the default, the next steps bit
+    for bit; without ``reuse_terms`` the reward terms handed out by the last step stay."""
+    from auv_envs.tasks.formation import FormationTask
+    from auv_envs.tasks.options import FormationOptions, PipelineFollowingOptions
+    from auv_envs.tasks.pipeline_following import PipelineFollowingTask
+
+    def make():
+        if kind == "single":
+            return PipelineFollowingTask(PipelineFollowingOptions.from_kwargs(), num_envs=6)
+        return FormationTask(FormationOptions.from_kwargs(), num_envs=6)
+
+    tasks = [make(), make(), make()]
+    rng = np.random.default_rng(5)
+    for t in tasks:
+        t.reset(seeds=np.arange(6))
+    if not tasks[0].compiled_rewards:
+        pytest.skip("needs numba")
+    mask = np.array([False, True, False, True, True, False])
+    for k in range(4):
+        a = rng.uniform(-1, 1, tasks[0]._action_shape)
+        outs = [t.step(a) for t in tasks]
+        terms = {n: v.copy() for n, v in outs[1][4]["reward_terms"].items()}
+        held = [(t.last_delta_s, t.last_slot_xyz, t.last_terms) for t in tasks]
+        seeds = np.arange(3) + 20 * k
+        r0 = tasks[0].reset_rows(seeds, mask)
+        r1 = tasks[1].reset_rows(seeds, mask, reuse_buffers=True)
+        r2 = tasks[2].reset_rows(seeds, mask, reuse_buffers=True, reuse_terms=True)
+        assert all(x is not y for x, y in zip(held[0], (tasks[0].last_delta_s,
+                   tasks[0].last_slot_xyz, tasks[0].last_terms), strict=True))  # fmt: skip
+        assert tasks[1].last_delta_s is held[1][0] and tasks[1].last_slot_xyz is held[1][1]
+        assert tasks[1].last_terms is not held[1][2]
+        for n, v in terms.items():  # reward terms of the last step: untouched
+            np.testing.assert_array_equal(outs[1][4]["reward_terms"][n], v)
+        assert tasks[2].last_terms is held[2][2] and tasks[2].last_delta_s is held[2][0]
+        for r in (r1, r2):
+            np.testing.assert_array_equal(r0[0], r[0])
+            for key in ("formation_error", "slot_distance", "lost"):
+                np.testing.assert_array_equal(r0[1][key], r[1][key])
+        for t in tasks[1:]:
+            for name in ("last_delta_s", "last_slot_xyz", "last_terms"):
+                np.testing.assert_array_equal(getattr(tasks[0], name), getattr(t, name))
+        for x, y, z in zip(outs[0][:4], outs[1][:4], outs[2][:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+            np.testing.assert_array_equal(x, z)

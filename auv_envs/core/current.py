@@ -304,15 +304,17 @@ class OceanCurrent:
 
         With ranges, the env's means first (one uniform draw: speed, then direction). Speed ~
         N(mean speed, speed_std_mps) clipped to the saturation range, direction ~ N(mean
-        direction, direction_std_rad). ``mask`` is a boolean array ``(num_envs,)``; ``None``
-        resets every env. Components with zero std are set to their mean without drawing.
+        direction, direction_std_rad). ``mask`` is a boolean array ``(num_envs,)`` or the
+        increasing indices of its envs (an integer array); ``None`` resets every env.
+        Components with zero std are set to their mean without drawing.
         """
         cfg = self.config
-        idx = (
-            np.arange(self.num_envs)
-            if mask is None
-            else np.flatnonzero(np.asarray(mask, dtype=bool))
-        )
+        if mask is None:
+            idx = np.arange(self.num_envs)
+        elif isinstance(mask, np.ndarray) and mask.dtype.kind in "iu":
+            idx = mask
+        else:
+            idx = np.flatnonzero(np.asarray(mask, dtype=bool))
         n = idx.size
         if n == 0:
             return

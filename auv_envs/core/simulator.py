@@ -271,7 +271,7 @@ class Simulator:
         self.time_s[rows] = 0.0
         self.step_count[rows] = 0
         self.last_command[rows] = 0.0
-        self.current.reset(mask, self.rng.view(rows))
+        self.current.reset(rows, self.rng.view(rows))
         if self.channel is not None:
             self.channel.reset(mask)
         self._obs = None

@@ -235,7 +235,13 @@ class BaseTask:
             self.last_slot_xyz[keep] = slot[keep]
         return obs, infos
 
-    def reset_rows(self, seeds: np.ndarray | None, mask: np.ndarray, reuse_buffers: bool = False):
+    def reset_rows(
+        self,
+        seeds: np.ndarray | None,
+        mask: np.ndarray,
+        reuse_buffers: bool = False,
+        reuse_terms: bool = False,
+    ):
         """Reset the envs of ``mask`` like :meth:`reset` and return ``(obs, infos)`` of those envs
         only (``n = mask.sum()`` rows, in env order): bit for bit the rows of ``reset``'s
         result, with work proportional to ``n`` (the compiled path; the NumPy reference
@@ -245,7 +251,11 @@ class BaseTask:
         observables buffer in place, where the default keeps it and writes a copy of the whole
         buffer (``(num_envs, n_agents, 14)``): for callers that have copied the infos of the
         last step (their error and speed arrays are views of that buffer), as the vector envs
-        do. The values are the same either way."""
+        do; it also writes the reset envs' ``last_delta_s`` and ``last_slot_xyz`` in place
+        (the infos' ``formation_error`` is ``last_delta_s``). ``reuse_terms=True`` (with
+        ``reuse_buffers``) writes their reward terms into ``last_terms`` in place too, for
+        callers that have also copied the last step's ``reward_terms`` (views of
+        ``last_terms``). The values are the same either way."""
         mask = np.asarray(mask, dtype=bool)
         rows = np.flatnonzero(mask)
         fast = self.compiled_rewards and self.layout._use_kernel and hasattr(self, "last_terms")
@@ -267,7 +277,8 @@ class BaseTask:
         obs = self.layout.build(self.sim, rows=rows, ob=ob)
         n = rows.shape[0]
         _, infos = self._rewards_compiled(None, np.zeros((n, self.n_agents, self.act_dim)),
-                                          rows=rows, ob=ob)  # fmt: skip
+                                          rows=rows, ob=ob, reuse=(reuse_buffers,
+                                          reuse_buffers and reuse_terms))  # fmt: skip
         return obs, infos
 
     def step(self, actions: np.ndarray):
@@ -407,10 +418,12 @@ class BaseTask:
             return self._rewards_compiled(s_prev, a)
         return self._rewards_numpy(zeros, s_prev, a)
 
-    def _rewards_compiled(self, s_prev, a, rows=None, ob=None):
+    def _rewards_compiled(self, s_prev, a, rows=None, ob=None, reuse=(False, False)):
         """:meth:`_rewards_numpy` by one compiled kernel (the same values), for every env or
         for the envs ``rows`` only (``ob``: their observables buffer, ``Simulator.observe_rows``;
-        the task's last_* arrays are then updated in those rows)."""
+        the task's last_* arrays are then updated in those rows: in copies, or in place for
+        ``last_delta_s`` and ``last_slot_xyz`` where ``reuse[0]``, for ``last_terms`` where
+        ``reuse[1]``; see :meth:`reset_rows`)."""
         sim = self.sim
         V = self.n_agents
         if rows is None:
@@ -451,12 +464,14 @@ class BaseTask:
         if rows is None:
             self.last_delta_s, self.last_slot_xyz = delta_s, slot_xyz
             self.last_terms = stacked
-        else:  # fresh arrays: those handed out earlier (infos) are never written
-            self.last_delta_s = self.last_delta_s.copy()
+        else:  # fresh arrays (unless reused): those handed out earlier are never written
+            if not reuse[0]:
+                self.last_delta_s = self.last_delta_s.copy()
+                self.last_slot_xyz = self.last_slot_xyz.copy()
             self.last_delta_s[rows] = delta_s
-            self.last_slot_xyz = self.last_slot_xyz.copy()
             self.last_slot_xyz[rows] = slot_xyz
-            self.last_terms = self.last_terms.copy()
+            if not reuse[1]:
+                self.last_terms = self.last_terms.copy()
             self.last_terms[rows] = stacked
         return rewards, infos
 

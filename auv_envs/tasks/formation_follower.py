@@ -74,14 +74,14 @@ class FormationFollowerTask:
         self._obs = obs
         return obs[:, self._sel], self._sub(infos)
 
-    def reset_rows(self, seeds, mask, reuse_buffers: bool = False):
+    def reset_rows(self, seeds, mask, reuse_buffers: bool = False, reuse_terms: bool = False):
         """:meth:`reset` of the envs of ``mask``, returning their rows only (see
-        ``BaseTask.reset_rows``, also for ``reuse_buffers``)."""
+        ``BaseTask.reset_rows``, also for ``reuse_buffers`` and ``reuse_terms``)."""
         if self._obs is None:
             rows = np.flatnonzero(mask)
             obs, infos = self.reset(seeds, mask)
             return obs[rows], take_rows(infos, rows)
-        obs, infos = self.inner.reset_rows(seeds, mask, reuse_buffers)
+        obs, infos = self.inner.reset_rows(seeds, mask, reuse_buffers, reuse_terms)
         full = self._obs.copy()  # the arrays returned by earlier steps stay as they were
         full[np.asarray(mask, dtype=bool)] = obs
         self._obs = full

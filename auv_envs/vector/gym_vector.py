@@ -221,8 +221,9 @@ class BatchedTaskCore:
         if seeds is not None and len(seeds) != len(idx):
             raise ValueError(f"expected {len(idx)} seeds (one per reset env), got {len(seeds)}")
         task_seeds = self.episode_seeds(idx, seeds)
-        # every array step() and reset() returned is a copy: the buffers may be reused
-        obs, infos = self.task.reset_rows(task_seeds, mask, reuse_buffers=True)
+        # every array step() and reset() returned is a copy (the reward terms too): the
+        # buffers may be reused
+        obs, infos = self.task.reset_rows(task_seeds, mask, reuse_buffers=True, reuse_terms=True)
         return np.array(obs[:, 0], dtype=self.obs_dtype), self.flat_infos(infos)
 
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, FlatInfo]:
