@@ -465,3 +465,49 @@ def test_reset_rows_reusing_the_last_arrays_gives_the_same_values(kind) -> None:
         for x, y, z in zip(outs[0][:4], outs[1][:4], outs[2][:4], strict=True):
             np.testing.assert_array_equal(x, y)
             np.testing.assert_array_equal(x, z)
+
+
+def test_put_rows_and_select_rows_by_indices_equal_the_masked_forms() -> None:
+    """The flat-info row helpers write / keep the rows by their indices: the values of the
+    masked assignment and of ``np.where(mask, v, 0)``, NaN, -0.0 and bools included."""
+    from auv_envs.vector.gym_vector import put_rows, select_rows
+
+    rng = np.random.default_rng(9)
+    n = 300
+    src = {"a": rng.normal(size=n), "b": rng.random(n) < 0.5, "c": np.full(n, -0.0)}
+    src["a"][::7] = np.nan
+    mask = rng.random(n) < 0.1
+    got = select_rows(src, mask)
+    for k, v in src.items():
+        want = np.where(mask, v, v.dtype.type(0))
+        assert got[k].dtype == want.dtype and got[k].tobytes() == want.tobytes()
+        assert got[k] is not v
+    rows = {k: v[mask][::-1].copy() for k, v in src.items()}
+    a = {k: v.copy() for k, v in src.items()}
+    b = {k: v.copy() for k, v in src.items()}
+    put_rows(a, rows, mask)
+    put_rows(b, rows, np.flatnonzero(mask))
+    for k, v in src.items():
+        want = v.copy()
+        want[mask] = rows[k]
+        assert a[k].tobytes() == want.tobytes() and b[k].tobytes() == want.tobytes()
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_returned_arrays_are_not_overwritten_by_later_steps(mode) -> None:
+    """Every array a step returns (obs, rewards, flags, infos, final infos) keeps its values
+    through the next steps and their auto-resets."""
+    venv = make_vec(n=3, autoreset_mode=mode, episode_length_s=0.5)
+    venv.reset(seed=[1, 2, 3])
+    rng = np.random.default_rng(2)
+    held = []
+    for _ in range(12):
+        out = venv.step(rng.uniform(-1, 1, (3, 2)))
+        arrays = list(out[:4]) + [v for v in out[4].values() if isinstance(v, np.ndarray)]
+        arrays += [v for v in out[4].get("final_info", {}).values() if isinstance(v, np.ndarray)]
+        held.append([(x, x.copy()) for x in arrays if x.dtype != object])
+    if mode is AutoresetMode.SAME_STEP:
+        assert len(held[4]) > len(held[0])  # final infos were returned
+    for step in held:
+        for x, kept in step:
+            assert x.tobytes() == kept.tobytes()

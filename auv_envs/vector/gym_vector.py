@@ -248,16 +248,31 @@ def merge_rows(dst: FlatInfo, src: FlatInfo, mask: np.ndarray) -> FlatInfo:
 
 
 def put_rows(dst: FlatInfo, src: FlatInfo, mask: np.ndarray) -> FlatInfo:
-    """``dst`` with its rows of ``mask`` replaced by ``src``'s ``(mask.sum(),)`` rows (in
-    place)."""
+    """``dst`` with its rows of ``mask`` (a bool mask, or the increasing indices of its rows)
+    replaced by ``src``'s ``(mask.sum(),)`` rows (in place). The rows are written by their
+    indices (a few rows of a large batch: no scan of the mask per key)."""
+    idx = _indices(mask)
     for k, v in src.items():
-        dst[k][mask] = v
+        dst[k][idx] = v
     return dst
 
 
 def select_rows(src: FlatInfo, mask: np.ndarray) -> FlatInfo:
-    """Copy of ``src`` with zeros (False) outside ``mask`` (as ``VectorEnv._add_info`` fills)."""
-    return {k: np.where(mask, v, v.dtype.type(0)) for k, v in src.items()}
+    """Copy of ``src`` with zeros (False) outside ``mask`` (as ``VectorEnv._add_info`` fills):
+    fresh zero arrays with the rows of ``mask`` copied in (the values of ``np.where(mask, v,
+    0)``)."""
+    idx = _indices(mask)
+    out: FlatInfo = {}
+    for k, v in src.items():
+        out[k] = np.zeros_like(v)
+        out[k][idx] = v[idx]
+    return out
+
+
+def _indices(mask: np.ndarray) -> np.ndarray:
+    """The row indices of a bool ``mask`` (an integer index array as it is)."""
+    mask = np.asarray(mask)
+    return mask if mask.dtype.kind in "iu" else np.flatnonzero(mask)
 
 
 def all_true(n: int) -> np.ndarray:
@@ -402,8 +417,9 @@ class TaskVectorEnv(gym.vector.VectorEnv):
                 }
         if reset_mask is not None:
             r_obs, r_flat = self.core.reset_rows(None, reset_mask)
-            obs[reset_mask] = r_obs
-            put_rows(flat, r_flat, reset_mask)  # coverage 0: a new episode
+            idx = np.flatnonzero(reset_mask)
+            obs[idx] = r_obs
+            put_rows(flat, r_flat, idx)  # coverage 0: a new episode
             if reset_mask[0]:
                 self._renderer._render_reset()
         self._autoreset = term | trunc
