@@ -385,3 +385,62 @@ def test_masked_actions_rejected_on_every_path() -> None:
         a.mask[0, 0, 0] = True
         with pytest.raises(ValueError, match="masked"):
             task.step(a)
+
+
+#: settings a user may change between steps, each to a value that changes the run
+CHANGED_SETTINGS = [
+    ("task", "max_steps", 14),
+    ("task", "terminate_on_collision", False),  # (collisions at 60 m: collision_distance_m)
+    ("task", "collision_distance_m", 60.0),
+    ("task", "near_miss_distance_m", 80.0),
+    ("task", "lost_distance_m", 2.0),
+    ("sim", "n_substeps", 7),
+    ("layout", "message_scale", 3.0),
+]
+
+
+@pytest.mark.parametrize(("owner", "name", "value"), CHANGED_SETTINGS)
+def test_settings_changed_between_steps_take_effect(owner, name, value) -> None:
+    """The fused step keeps the arguments built from the task's settings between steps: a
+    setting changed after some steps takes effect at the next step, as on the stage-by-stage
+    path (and the run differs from one where it is left alone, so the check can fail)."""
+
+    def run(fused: bool, change: bool):
+        task = _make("formation", 2, fused, terminate_on_collision=True)
+        if name == "terminate_on_collision":
+            task.collision_distance_m = 60.0
+        task.reset(seeds=np.arange(2))
+        rng = np.random.default_rng(3)
+        out = []
+        for k in range(30):
+            if change and k == 8:
+                target = {"task": task, "sim": task.sim, "layout": task.layout}[owner]
+                setattr(target, name, value)
+            out.append(tuple(map(_copy, task.step(rng.uniform(-1.5, 1.5, task._action_shape)))))
+        return out
+
+    fused, ref, unchanged = run(True, True), run(False, True), run(True, False)
+    for x, y in zip(fused, ref, strict=True):
+        for u, w in zip(x, y, strict=True):
+            assert_same(u, w)
+    with pytest.raises(AssertionError):
+        for x, y in zip(fused, unchanged, strict=True):
+            for u, w in zip(x, y, strict=True):
+                assert_same(u, w)
+
+
+@pytest.mark.parametrize("n_envs", [1, 3])
+def test_returned_arrays_are_not_overwritten_by_later_steps(n_envs) -> None:
+    """What a step returns (observations, rewards, ends, every info array) and the terms the
+    task keeps are new arrays: later steps leave what a caller holds as it was."""
+    task = _make("formation", n_envs, True, channel={"loss_model": "bernoulli"})
+    task.reset(seeds=np.arange(n_envs))
+    rng = np.random.default_rng(1)
+    held = []
+    for _ in range(6):
+        step = task.step(rng.uniform(-1, 1, task._action_shape))
+        held.append((step, tuple(map(_copy, step)), task.last_terms, task.last_terms.copy()))
+    for step, copies, terms, terms_copy in held:
+        for u, w in zip(step, copies, strict=True):
+            assert_same(u, w)
+        np.testing.assert_array_equal(terms, terms_copy)

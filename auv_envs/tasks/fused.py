@@ -47,6 +47,8 @@ subclass with its own ``_after_sim`` hook (``_before_sim`` is applied on both pa
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 from auv_envs.core import kernels as ck
@@ -350,6 +352,7 @@ class FusedStep:
             am.centre, am.half_range))  # fmt: skip
         self._limits_of, self._limits = (None, None), ()
         self._max_steps_key = self._max_steps = None
+        self._static_of = None  # the sources of the cached arguments (_sources)
         self._sent_from = np.zeros((E, V, 3))
         self._cos_e, self._hits = np.zeros((E, V)), np.zeros((E, V), dtype=np.int64)  # internal
         self._s_prev = np.zeros((E, V))
@@ -424,6 +427,66 @@ class FusedStep:
         return (True, bool(task._fail_stop), t_new, task._failed_at, float(task._timeout),
                 task._frozen)  # fmt: skip
 
+    def _sources(self, max_steps) -> tuple:
+        """Every task, simulator and channel attribute the kernel's per-step-constant
+        arguments are built from (read afresh at every step: a setting changed between steps
+        takes effect at the next, as on the stage-by-stage path)."""
+        task = self.task
+        sim = task.sim
+        ch = sim.channel
+        lay = task.layout
+        cv = task.coverage
+        return (
+            sim.state, sim.path_index, sim._params, sim._code, sim._integ, sim.config,
+            sim._tables, sim.bank, sim.n_substeps, sim.track, sim.lateral_offsets,
+            sim.pipeline_bank, sim.pipeline_index, ch, max_steps, task.terminate_on_grounding,
+            task.terminate_on_collision, task._slope, task.collision_distance_m,
+            task.near_miss_distance_m, task._span, task.lost_distance_m, task._progress_scale,
+            task._ptab, task._level, task._cmd_dim, task._bits_scale, task._codes, task.leader,
+            getattr(task, "failed", None), cv, cv._seen, cv._sigma_lo, cv._sigma_hi, lay,
+            lay.message_scale, getattr(lay, "_others_c", None), getattr(lay, "_lane_c", None),
+            lay.own_dim,
+            None if ch is None else ch.last_value,
+        )  # fmt: skip
+
+    def _build_static(self, max_steps) -> None:
+        """The kernel's argument parts that stay the same from step to step (their sources:
+        :meth:`_sources`), as the kernel's fixed types."""
+        self._static_of = None  # until every part is built (a bad setting raises midway)
+        task = self.task
+        sim = task.sim
+        b, pb, cfg = sim.bank, sim.pipeline_bank, sim.config
+        self._dyn_head = (sim.state,)
+        self._dyn_tail = (sim.path_index, sim._params, int(sim._code), int(sim._integ),
+                          float(cfg.dt_s), sim._tables, int(b.kmax), b.ds, b.n_samples,
+                          b.lengths, int(sim.n_substeps), sim.track)  # fmt: skip
+        self._obsv_head = (sim.lateral_offsets, pb.psi_start, sim.pipeline_index,
+                           float(cfg.virtual_target_gain))  # fmt: skip
+        lay = task.layout
+        E, V = task.num_envs, task.n_agents
+        if self._has_shared:
+            self._shared_mid = (lay._others_c, float(lay.message_scale), AGE_SCALE, AGE_BOUND,
+                                lay._lane_c, int(lay.own_dim))  # fmt: skip
+        else:  # not read (the shared stage is skipped): arrays of the same types
+            z3 = np.zeros((E, V, V))
+            self._shared_off = (False, z3, z3)
+            self._shared_mid = (self._no_others, 1.0, 1.0, 1.0, self._no_lane, 0)
+        leader = task.leader if task.leader is not None else self._leader0
+        failed = getattr(task, "failed", self._no_failed)
+        self._form_tail = (leader, failed, self._sigma_lead)
+        cv = task.coverage
+        self._cov = (cv._seen, cv._sigma_lo, cv._sigma_hi) + self._cov_static + (self._hits,)
+        limits = tuple(float(x) for x in (task._slope, task.collision_distance_m,
+                       task.near_miss_distance_m, task._span, task.lost_distance_m,
+                       task._progress_scale))  # fmt: skip
+        self._terms_head = (self._cos_e, task._ptab, int(pb.kmax), pb.ds, pb.n_samples,
+                            pb.lengths) + limits + (pb.psi_start, task._level)  # fmt: skip
+        self._terms_mid = (int(task._cmd_dim),)
+        self._terms_bits = (float(task._bits_scale), task._codes)
+        self._done_mid = (max_steps, bool(task.terminate_on_grounding),
+                          bool(task.terminate_on_collision))  # fmt: skip
+        self._n_terms = task._codes.shape[0]
+
     def _channel_args(self, tx, values):
         sim = self.task.sim
         ch = sim.channel
@@ -439,78 +502,67 @@ class FusedStep:
     def step(self, a: np.ndarray, command: np.ndarray, tx, message):
         """One step of every env under clipped actions ``a`` and saturated ``command``;
         ``tx``/``message``: the task's transmit decision (``message`` None: each sender's
-        pipeline arc length at the start of the step)."""
+        pipeline arc length at the start of the step).
+
+        The kernel's arguments that do not change from step to step are built once and kept
+        while every attribute they come from (:meth:`_sources`) is the same object; the arrays
+        the step returns or keeps (observations, rewards, terms, infos, ends) are new at every
+        step, so what a caller holds from an earlier step is never overwritten."""
         task = self.task
         sim = task.sim
         E, V = task.num_envs, task.n_agents
-        b = sim.bank
         # the task's settings, read at every step (as unfused) and checked before anything
         # changes, as the kernel's fixed types
         ms = task.max_steps
         key = (type(ms), ms) if isinstance(ms, (int, float, np.number)) else None
         if key is None or key != self._max_steps_key:  # (a scalar is converted once)
             self._max_steps, self._max_steps_key = _per_env(ms, "max_steps", E), key
-        max_steps = self._max_steps
-        flags = (bool(task.terminate_on_grounding), bool(task.terminate_on_collision))
-        limits = tuple(float(x) for x in (task._slope, task.collision_distance_m,
-                       task.near_miss_distance_m, task._span, task.lost_distance_m,
-                       task._progress_scale))  # fmt: skip
+        sources = self._sources(self._max_steps)
+        old = self._static_of
+        if old is None or not all(map(operator.is_, sources, old)):
+            self._build_static(self._max_steps)
+            self._static_of = sources
+        ch = sim.channel
         # the channel's draws are undone if the call fails
-        counters = sim.rng.counters.copy() if sim.channel is not None else None
-        if sim.channel is not None:
+        counters = sim.rng.counters.copy() if ch is not None else None
+        if ch is not None:
             if message is None:
                 values = sim.observables_buffer()[..., _SIGMA]  # at the start of the step
             else:
                 values = np.asarray(message, dtype=float)
             chan = self._channel_args(tx, values)
         else:
-            chan = self._channel_args(None, None)
-        dyn = (sim.state, command, sim.current.velocity(), sim.path_index, sim._params,
-               int(sim._code), int(sim._integ), float(sim.config.dt_s), sim._tables, int(b.kmax),
-               b.ds, b.n_samples, b.lengths, int(sim.n_substeps), sim.track)  # fmt: skip
+            chan = self._no_channel
+        dyn = self._dyn_head + (command, sim.current.velocity()) + self._dyn_tail
         ob = np.empty((E, V, len(ck.OBS_FIELDS)))
-        obsv = (sim.lateral_offsets, sim.pipeline_bank.psi_start, sim.pipeline_index,
-                float(sim.config.virtual_target_gain), ob)  # fmt: skip
+        obsv = self._obsv_head + (ob,)
         lay = task.layout
         obs = np.empty((E, V, lay._fine_start))
         own = self._own_static + (obs,)
         t_new = sim.time_s + sim.config.dt_s
-        ch = sim.channel
         if self._has_shared:
-            shared = (True, _age_reference_s(ch), ch.last_value, t_new, lay._others_c,
-                      float(lay.message_scale), AGE_SCALE, AGE_BOUND, lay._lane_c,
-                      int(lay.own_dim))  # fmt: skip
-        else:  # not read (the shared stage is skipped): arrays of the same types
-            z3 = np.zeros((E, V, V))
-            shared = (False, z3, z3, t_new, self._no_others, 1.0, 1.0, 1.0, self._no_lane, 0)
+            shared = (True, _age_reference_s(ch), ch.last_value, t_new) + self._shared_mid
+        else:
+            shared = self._shared_off + (t_new,) + self._shared_mid
         delta = np.zeros((E, V))
         dist = np.zeros((E, V))
         slot = np.empty((E, V, 3)) if self._has_form else task.last_slot_xyz  # NaN-filled
-        leader = task.leader if task.leader is not None else self._leader0
-        failed = getattr(task, "failed", self._no_failed)
-        form = (self._has_form,) + self._form_static + (delta, dist, slot, leader, failed,
-                                                        self._sigma_lead)  # fmt: skip
-        cv = task.coverage
-        cov = (cv._seen, cv._sigma_lo, cv._sigma_hi) + self._cov_static + (self._hits,)
-        T = task._codes.shape[0]
-        stacked = np.empty((E, V, T))
+        form = (self._has_form,) + self._form_static + (delta, dist, slot) + self._form_tail
+        stacked = np.empty((E, V, self._n_terms))
         fout = np.empty((3, E, V))
         bout = np.empty((4, E, V), dtype=bool)
         bits = np.zeros((E, V))
-        cos_e = self._cos_e
-        pb = sim.pipeline_bank
-        terms = (cos_e, task._ptab, int(pb.kmax), pb.ds, pb.n_samples, pb.lengths) + limits + (
-            pb.psi_start, task._level, a, int(task._cmd_dim), bits, float(task._bits_scale),
-            task._codes, stacked, fout, bout)  # fmt: skip
+        terms = self._terms_head + (a,) + self._terms_mid + (bits,) + self._terms_bits + (
+            stacked, fout, bout)  # fmt: skip
         step_count = sim.step_count + 1  # Simulator.step's increment, read by the truncation
         terminated = np.empty(E, dtype=bool)
         truncated = np.empty(E, dtype=bool)
         end = np.empty(E, dtype=bool)
-        done = (step_count, max_steps) + flags + (terminated, truncated, end)
-        fail = self._fail_args(t_new)
+        done = (step_count,) + self._done_mid + (terminated, truncated, end)
+        fail = self._fail_args(t_new) if self._has_fail else self._no_fail
         run = threaded_step if self.parallel else fused_step
         try:
-            run(dyn, chan, fail, obsv, own, shared, form, cov, terms, done)
+            run(dyn, chan, fail, obsv, own, shared, form, self._cov, terms, done)
         except BaseException:
             if counters is not None:
                 sim.rng.counters[...] = counters
@@ -522,7 +574,7 @@ class FusedStep:
             sim.current.step(sim.config.dt_s, sim.rng.view(None))
         sim.time_s = t_new
         sim.set_observables_buffer(ob)
-        cv._pidx = sim.pipeline_index
+        task.coverage._pidx = sim.pipeline_index
         if self._lane_only:
             obs[..., lay.own_dim :] = lay._lane
         obs = lay.add_fine(obs, sim, None, None)
