@@ -63,7 +63,11 @@ def _recording(task) -> list:
 
     def rec_step(*a, **k):
         out = step(*a, **k)
-        seen.append(out[4])
+        infos = out[4]
+        if "reward_terms" not in infos:  # (reward_term_infos off) the terms the task keeps
+            names, terms = task.term_names, task.last_terms
+            infos = dict(infos, reward_terms={n: terms[..., j] for j, n in enumerate(names)})
+        seen.append(infos)
         return out
 
     def rec_reset(*a, **k):
@@ -165,3 +169,35 @@ def test_actions_of_any_real_dtype_and_layout_step_alike():
     nan = np.array([0.0, np.nan, 0.0], dtype=np.float32)
     with pytest.raises(ValueError, match="non-finite.*follower_2"):
         env.step({a: base[i] if a != "follower_2" else nan for i, a in enumerate(names)})
+
+
+@pytest.mark.parametrize("fused", [True, False])
+def test_reward_term_infos_off_leaves_out_only_the_term_views(fused):
+    """A task's ``reward_term_infos`` off (as the parallel env sets it): the step's infos are
+    the same keys, order and values without ``"reward_terms"``; the terms stay in
+    ``task.last_terms``. On the fused and the stage-by-stage step alike."""
+    from auv_envs.tasks.formation import FormationTask
+    from auv_envs.tasks.options import FormationOptions
+
+    assert formation_v0.parallel_env().task.reward_term_infos is False
+    assert gym.make("auv_envs/PipelineFollowing-v0").unwrapped.task.reward_term_infos is False
+    runs = []
+    for on in (True, False):
+        task = FormationTask(FormationOptions.from_kwargs(max_cycles=30), num_envs=2)
+        task.use_fused_step, task.reward_term_infos = fused, on
+        task.reset(seeds=np.arange(2))
+        rng = np.random.default_rng(2)
+        runs.append([(task.step(rng.uniform(-1.2, 1.2, task._action_shape))[4],
+                      task.last_terms) for _ in range(40)])  # fmt: skip
+    for (full, t_on), (lean, t_off) in zip(*runs, strict=True):
+        assert "reward_terms" in full and "reward_terms" not in lean
+        assert list(lean) == [k for k in full if k != "reward_terms"]
+        for k, v in lean.items():
+            if isinstance(v, dict):
+                for q in v:
+                    assert v[q].tobytes() == full[k][q].tobytes()
+            else:
+                assert v.dtype == full[k].dtype and v.tobytes() == full[k].tobytes(), k
+        assert t_on.tobytes() == t_off.tobytes()
+        for j, term in enumerate(full["reward_terms"].values()):
+            assert term.tobytes() == t_off[..., j].tobytes()

@@ -17,6 +17,7 @@ from auv_envs.envs._common import (
     obs_box,
 )
 from auv_envs.tasks.actions import as_float_array
+from auv_envs.tasks.base import BaseTask
 
 #: the render modes ``gymnasium.make`` accepts: the env's own, and ``"rgb_array_list"``
 #: (Gymnasium's ``RenderCollection`` over ``"rgb_array"``)
@@ -58,6 +59,8 @@ class TaskEnv(RenderMixin, gym.Env):
         self.obs_dtype = check_obs_dtype(obs_dtype)
         self._cast = self.obs_dtype != np.float64
         self.task = task
+        if isinstance(task, BaseTask):  # the per-agent infos read task.last_terms
+            task.reward_term_infos = False
         self.options = task.options
         self.task_agent_names = getattr(task, "inner", task).agent_names
         self.observation_space = obs_box(task.obs_low, task.obs_high, self.obs_dtype)

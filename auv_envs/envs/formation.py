@@ -140,6 +140,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         self._cast = self.obs_dtype != np.float64
         self.options = options
         self.task = FormationTask(options, num_envs=1)
+        self.task.reward_term_infos = False  # the per-agent infos read task.last_terms
         self.task_agent_names = self.task.agent_names
         self.possible_agents = list(self.task.agent_names)
         self.agents: list[str] = []

@@ -118,6 +118,10 @@ class BaseTask:
     #: step by one compiled call where it applies (:mod:`auv_envs.tasks.fused`); False: the
     #: stage-by-stage step (the same values), e.g. to compare the two
     use_fused_step = True
+    #: whether ``step``'s infos carry ``"reward_terms"`` (the dict of term views); an adapter
+    #: that reads the terms from :attr:`last_terms` instead turns it off (one view per term
+    #: less at every step; every other info the same)
+    reward_term_infos = True
     _fused: FusedStep | bool | None = None
 
     def __init__(
@@ -290,6 +294,8 @@ class BaseTask:
             obs = self.layout.build(self.sim)
             rewards, infos = self._rewards(None, s_prev, a)
             terminated, truncated = self._done(infos)
+            if not self.reward_term_infos:
+                del infos["reward_terms"]
         done = terminated | truncated
         if done.any():  # the episode's inspection coverage, (num_envs,) arrays, NaN elsewhere
             infos["coverage"] = self.coverage.summary(done)

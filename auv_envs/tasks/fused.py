@@ -581,9 +581,9 @@ class FusedStep:
         # rewards and infos (the layout of auv_envs.tasks.infos)
         rewards = stacked @ task.weights
         errors = (ob[..., _Y_E], ob[..., _S_E], ob[..., _PSI_E], ob[..., _DEPTH], ob[..., _V_T])
+        terms = term_views(task.term_names, stacked) if task.reward_term_infos else None
         infos = info_dict(errors, fout[2], bits, delta, dist, bout[2], compiled_safety(fout, bout),
-                          task._extra_infos(None), rewards,
-                          term_views(task.term_names, stacked))  # fmt: skip
+                          task._extra_infos(None), rewards, terms)  # fmt: skip
         task.last_delta_s, task.last_slot_xyz, task.last_terms = delta, slot, stacked
         infos["reached_end"] = end
         return obs, rewards, terminated, truncated, infos

@@ -11,9 +11,10 @@ __all__ = ["compiled_safety", "info_dict", "term_views"]
 def info_dict(errors, distance, bits, delta_s, slot_dist, lost, safety, extra, rewards, terms):
     """The batched infos ``{key: (num_envs, n_agents) array}`` of a step (``auv_envs.tasks.base``
     documents the keys). ``errors``: ``(y_e, s_e, psi_e, depth_error, v_t)``, the cross-track,
-    along-track, heading and depth errors and the speed through the water (SI units)."""
+    along-track, heading and depth errors and the speed through the water (SI units); ``terms``
+    the ``{name: (num_envs, n_agents)}`` reward terms (``"reward_terms"``, left out when None)."""
     y_e, s_e, psi_e, depth_error, v_t = errors
-    return {
+    infos = {
         "cross_track_error": y_e,
         "along_track_error": s_e,
         "heading_error": psi_e,
@@ -27,8 +28,10 @@ def info_dict(errors, distance, bits, delta_s, slot_dist, lost, safety, extra, r
         **safety,
         **extra,
         "reward": rewards,
-        "reward_terms": terms,
     }
+    if terms is not None:  # (None: the task's reward_term_infos is off)
+        infos["reward_terms"] = terms
+    return infos
 
 
 def compiled_safety(fout: np.ndarray, bout: np.ndarray) -> dict[str, np.ndarray]:
@@ -44,4 +47,7 @@ def compiled_safety(fout: np.ndarray, bout: np.ndarray) -> dict[str, np.ndarray]
 
 def term_views(term_names, stacked: np.ndarray) -> dict[str, np.ndarray]:
     """``{name: (E, V) view}`` of the reward terms ``stacked (E, V, n_terms)``."""
-    return dict(zip(term_names, stacked.transpose(2, 0, 1), strict=True))
+    t = stacked.transpose(2, 0, 1)
+    if len(term_names) != t.shape[0]:
+        raise ValueError(f"{len(term_names)} term names for {t.shape[0]} reward terms")
+    return {name: t[j] for j, name in enumerate(term_names)}  # (no iterator: its end is slow)
