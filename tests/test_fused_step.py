@@ -444,3 +444,22 @@ def test_returned_arrays_are_not_overwritten_by_later_steps(n_envs) -> None:
         for u, w in zip(step, copies, strict=True):
             assert_same(u, w)
         np.testing.assert_array_equal(terms, terms_copy)
+
+
+def test_a_pickled_task_steps_as_the_original() -> None:
+    """A task that has taken fused steps pickles (its kept compiled arguments are rebuilt for
+    the copy, which then steps on its own arrays) and steps as the original does."""
+    import pickle
+
+    task = _make("formation", 2, True, channel={"loss_model": "bernoulli"})
+    task.reset(seeds=np.arange(2))
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        task.step(rng.uniform(-1, 1, task._action_shape))
+    twin = pickle.loads(pickle.dumps(task))
+    state = task.sim.state.copy()
+    for _ in range(20):
+        a = rng.uniform(-1, 1, task._action_shape)
+        for u, w in zip(map(_copy, twin.step(a)), map(_copy, task.step(a)), strict=True):
+            assert_same(u, w)
+    assert not np.array_equal(state, task.sim.state)  # the original moved on by its own steps

@@ -35,7 +35,12 @@ channel's random draws and message quantisation (``AcousticChannel.kernel_inputs
 before the physics and do not depend on it), the ocean current's update (after, as in
 ``Simulator.step``), the weighted sum of the reward terms (the reference's ``stacked @
 weights``), the fine observation features when configured, and the infos dict of views into the
-kernel's output arrays. ``tests/test_fused_step.py`` checks that fused and unfused steps agree
+kernel's output arrays. The arguments that stay the same from step to step (the simulator's,
+the channel's and the task's arrays, tables and settings) are built once and kept while every
+attribute they come from is the same object (a setting changed between steps takes effect at
+the next); on the serial path they travel as one :class:`StaticArgs` object, so that the call
+unboxes about 20 arrays rather than about 110 (:func:`packed_step` puts the tuples together in
+the compiled code). ``tests/test_fused_step.py`` checks that fused and unfused steps agree
 bit for bit over whole episodes of every supported configuration (the modem presets with and
 without TDMA and timestamps, both leader-failure modes with their takeovers, bursts), and
 against the NumPy backend.
@@ -60,7 +65,7 @@ from auv_envs.tasks.coverage import _update_kernel, _update_parallel
 from auv_envs.tasks.infos import compiled_safety, info_dict, term_views
 from auv_envs.tasks.observations import AGE_BOUND, AGE_SCALE, _age_reference_s
 
-__all__ = ["FusedStep", "fused_step", "fused_unsupported_reason", "threaded_step"]
+__all__ = ["FusedStep", "fused_step", "fused_unsupported_reason", "packed_step", "threaded_step"]
 
 #: columns of the observables buffer (``kernels.OBS_FIELDS``) the Python side reads
 _V_T, _S_E, _Y_E, _PSI_E, _DEPTH, _SIGMA = (
@@ -203,8 +208,59 @@ if tk.HAVE_NUMBA:
             terminated[e] = term
             truncated[e] = step_count[e] >= max_steps[e]
 
+    from numba.core import types as _nbt
+    from numba.experimental import structref
+
+    @structref.register
+    class _StaticArgsType(_nbt.StructRef):
+        def preprocess_fields(self, fields):
+            return tuple((name, _nbt.unliteral(t)) for name, t in fields)
+
+    class StaticArgs(structref.StructRefProxy):
+        """:func:`fused_step`'s arguments that stay the same from step to step, in one object:
+        a call unboxes it at the cost of one argument, not of its ~90 arrays (:func:`packed_step`).
+        Its fields hold the arrays themselves (the kernel writes into them in place)."""
+
+    #: the parts of fused_step's argument tuples in StaticArgs (packed_step puts them together)
+    STATIC_FIELDS = ("dyn_head", "dyn_tail", "chan_head", "chan_tail", "obsv_head", "own",
+                     "shared_tail", "form_head", "form_tail", "cov", "terms_head", "terms_mid",
+                     "terms_bits", "done_mid")  # fmt: skip
+    structref.define_proxy(StaticArgs, _StaticArgsType, list(STATIC_FIELDS))
+
+    @numba.njit(cache=True)
+    def new_static_args(
+        dyn_head, dyn_tail, chan_head, chan_tail, obsv_head, own, shared_tail, form_head,
+        form_tail, cov, terms_head, terms_mid, terms_bits, done_mid,
+    ):  # fmt: skip
+        """A :class:`StaticArgs` (built by a cached compiled function: no compilation per
+        process)."""
+        return StaticArgs(dyn_head, dyn_tail, chan_head, chan_tail, obsv_head, own, shared_tail,
+                          form_head, form_tail, cov, terms_head, terms_mid, terms_bits,
+                          done_mid)  # fmt: skip
+
+    @numba.njit(cache=True, nogil=True)
+    def packed_step(s, dyn, chan, fail, ob, obs, shared, form, terms, done):
+        """:func:`fused_step` with its per-step-constant arguments in ``s`` (a
+        :class:`StaticArgs`) and the rest, per step: ``dyn (command, current)``, ``chan``
+        (the channel's time and inputs), ``fail``, the observables ``ob`` and observations
+        ``obs``, ``shared (on, ref, val, t_new)``, ``form (delta, dist, slot)``, ``terms (a,
+        bits, stacked, fout, bout)``, ``done (step_count, terminated, truncated, end)``. The
+        same call with the same tuples (only put together here)."""
+        fused_step(
+            (*s.dyn_head, dyn[0], dyn[1], *s.dyn_tail),
+            (*s.chan_head, *chan, *s.chan_tail),
+            fail,
+            (*s.obsv_head, ob),
+            (*s.own, obs),
+            (*shared, *s.shared_tail),
+            (*s.form_head, *form, *s.form_tail),
+            s.cov,
+            (*s.terms_head, terms[0], *s.terms_mid, terms[1], *s.terms_bits, *terms[2:]),
+            (done[0], *s.done_mid, done[1], done[2], done[3]),
+        )
+
 else:  # pragma: no cover - exercised on machines without numba
-    fused_step = leader_failure = None
+    fused_step = leader_failure = packed_step = new_static_args = None
 
 
 def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) -> None:
@@ -272,7 +328,8 @@ def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) ->
 
 
 def _drop_stale_cache() -> None:
-    """Numba's on-disk cache of :func:`fused_step` is keyed by this file only, while the
+    """Numba's on-disk cache of :func:`fused_step` (and :func:`packed_step`) is keyed by this
+    file only, while the
     kernels it calls live in other modules: when any of those files changed since the cache
     was written, the cached machine code would call the old kernels (a crash). Flush it then;
     the stamp of the callees' files is kept beside the cache."""
@@ -293,7 +350,8 @@ def _drop_stale_cache() -> None:
         except OSError:
             old = None
         if old != stamp:
-            cache.flush()
+            for f in (fused_step, packed_step, new_static_args):  # (packed_step calls it)
+                f._cache.flush()
             with open(path, "w") as fh:
                 fh.write(stamp)
     except (OSError, AttributeError):  # no writable cache (then Numba compiles afresh)
@@ -353,6 +411,7 @@ class FusedStep:
         self._limits_of, self._limits = (None, None), ()
         self._max_steps_key = self._max_steps = None
         self._static_of = None  # the sources of the cached arguments (_sources)
+        self._packed = None  # those arguments as one StaticArgs (the serial path)
         self._sent_from = np.zeros((E, V, 3))
         self._cos_e, self._hits = np.zeros((E, V)), np.zeros((E, V), dtype=np.int64)  # internal
         self._s_prev = np.zeros((E, V))
@@ -390,6 +449,13 @@ class FusedStep:
         self._no_channel = (False, self._sent_from, self._s_prev, z2[:, 0], zb2, z2, _NO_DRAWS,
                             0, np.zeros(18), z2, z2, zb2, zi2, zi2, z2, z3, z3, z3, z3, z3, z3,
                             zb3, zi3, zi3, zi3, zi3.astype(np.int8), zi3, no_air)  # fmt: skip
+
+    def __getstate__(self) -> dict:
+        """Picklable (copies, subprocess vector envs): the kept arguments are left out (the
+        compiled :class:`StaticArgs` does not pickle) and rebuilt at the next step."""
+        state = self.__dict__.copy()
+        state["_static_of"] = state["_packed"] = None
+        return state
 
     def prepare_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
         """``(a, command)``: the actions checked (:func:`~auv_envs.tasks.actions.check_actions`'s
@@ -446,8 +512,7 @@ class FusedStep:
             getattr(task, "failed", None), cv, cv._seen, cv._sigma_lo, cv._sigma_hi, lay,
             lay.message_scale, getattr(lay, "_others_c", None), getattr(lay, "_lane_c", None),
             lay.own_dim,
-            None if ch is None else ch.last_value,
-        )  # fmt: skip
+        ) + (() if ch is None else ch.kernel_state() + ch.airtime_state())  # fmt: skip
 
     def _build_static(self, max_steps) -> None:
         """The kernel's argument parts that stay the same from step to step (their sources:
@@ -486,18 +551,31 @@ class FusedStep:
         self._done_mid = (max_steps, bool(task.terminate_on_grounding),
                           bool(task.terminate_on_collision))  # fmt: skip
         self._n_terms = task._codes.shape[0]
+        ch = sim.channel
+        if ch is None:
+            nc = self._no_channel
+            self._chan_head, self._no_chan_step, self._chan_tail = nc[:3], nc[3:8], nc[8:]
+        else:
+            self._chan_head = (True, self._sent_from, self._s_prev)
+            self._chan_tail = ch.kernel_state() + (ch.airtime_state(),)
+        self._form_head = (self._has_form,) + self._form_static
+        if not self.parallel:
+            self._packed = new_static_args(
+                self._dyn_head, self._dyn_tail, self._chan_head, self._chan_tail,
+                self._obsv_head, self._own_static, self._shared_mid, self._form_head,
+                self._form_tail, self._cov, self._terms_head, self._terms_mid, self._terms_bits,
+                self._done_mid,
+            )  # fmt: skip
 
-    def _channel_args(self, tx, values):
+    def _channel_step(self, tx, values):
+        """The channel's per-step arguments ``(t, transmit, decoded, draws, code, params)``
+        (TDMA's schedule applied to ``tx``; the loss draws taken from the stream)."""
         sim = self.task.sim
         ch = sim.channel
         t = sim.time_s
-        if ch is None:
-            return self._no_channel
         if ch.config.tdma_slot_s is not None:
             tx = ch._schedule(t, tx)
-        inputs = ch.kernel_inputs(tx, values, sim.rng.view(None))
-        return (True, self._sent_from, self._s_prev, t) + inputs + ch.kernel_state() + (
-            ch.airtime_state(),)  # fmt: skip
+        return (t,) + ch.kernel_inputs(tx, values, sim.rng.view(None))
 
     def step(self, a: np.ndarray, command: np.ndarray, tx, message):
         """One step of every env under clipped actions ``a`` and saturated ``command``;
@@ -530,39 +608,49 @@ class FusedStep:
                 values = sim.observables_buffer()[..., _SIGMA]  # at the start of the step
             else:
                 values = np.asarray(message, dtype=float)
-            chan = self._channel_args(tx, values)
+            chan = self._channel_step(tx, values)
         else:
-            chan = self._no_channel
-        dyn = self._dyn_head + (command, sim.current.velocity()) + self._dyn_tail
+            chan = self._no_chan_step
+        dyn = (command, sim.current.velocity())
         ob = np.empty((E, V, len(ck.OBS_FIELDS)))
-        obsv = self._obsv_head + (ob,)
         lay = task.layout
         obs = np.empty((E, V, lay._fine_start))
-        own = self._own_static + (obs,)
         t_new = sim.time_s + sim.config.dt_s
         if self._has_shared:
-            shared = (True, _age_reference_s(ch), ch.last_value, t_new) + self._shared_mid
+            shared = (True, _age_reference_s(ch), ch.last_value, t_new)
         else:
-            shared = self._shared_off + (t_new,) + self._shared_mid
+            shared = self._shared_off + (t_new,)
         delta = np.zeros((E, V))
         dist = np.zeros((E, V))
         slot = np.empty((E, V, 3)) if self._has_form else task.last_slot_xyz  # NaN-filled
-        form = (self._has_form,) + self._form_static + (delta, dist, slot) + self._form_tail
         stacked = np.empty((E, V, self._n_terms))
         fout = np.empty((3, E, V))
         bout = np.empty((4, E, V), dtype=bool)
         bits = np.zeros((E, V))
-        terms = self._terms_head + (a,) + self._terms_mid + (bits,) + self._terms_bits + (
-            stacked, fout, bout)  # fmt: skip
         step_count = sim.step_count + 1  # Simulator.step's increment, read by the truncation
         terminated = np.empty(E, dtype=bool)
         truncated = np.empty(E, dtype=bool)
         end = np.empty(E, dtype=bool)
-        done = (step_count,) + self._done_mid + (terminated, truncated, end)
         fail = self._fail_args(t_new) if self._has_fail else self._no_fail
-        run = threaded_step if self.parallel else fused_step
         try:
-            run(dyn, chan, fail, obsv, own, shared, form, self._cov, terms, done)
+            if self.parallel:  # fused_step's argument tuples, put together here
+                threaded_step(
+                    self._dyn_head + dyn + self._dyn_tail,
+                    self._chan_head + chan + self._chan_tail,
+                    fail,
+                    self._obsv_head + (ob,),
+                    self._own_static + (obs,),
+                    shared + self._shared_mid,
+                    self._form_head + (delta, dist, slot) + self._form_tail,
+                    self._cov,
+                    self._terms_head + (a,) + self._terms_mid + (bits,) + self._terms_bits
+                    + (stacked, fout, bout),
+                    (step_count,) + self._done_mid + (terminated, truncated, end),
+                )  # fmt: skip
+            else:  # the same tuples, put together in the compiled call
+                packed_step(self._packed, dyn, chan, fail, ob, obs, shared, (delta, dist, slot),
+                            (a, bits, stacked, fout, bout),
+                            (step_count, terminated, truncated, end))  # fmt: skip
         except BaseException:
             if counters is not None:
                 sim.rng.counters[...] = counters
