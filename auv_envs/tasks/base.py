@@ -11,7 +11,9 @@ it into an RL problem with no RL library and no Python loop over environments:
 * ``step(actions (num_envs, n_agents, act_dim))`` returns ``obs (num_envs, n_agents, obs_dim)``,
   ``rewards (num_envs, n_agents)``, ``terminated (num_envs,)``, ``truncated (num_envs,)`` and
   ``infos``: a dict of ``(num_envs, n_agents)`` arrays (SI units) plus ``infos["reward_terms"]``,
-  a dict of ``(num_envs, n_agents)`` arrays of the unweighted terms.
+  a dict of ``(num_envs, n_agents)`` arrays of the unweighted terms (left out when the task's
+  ``reward_term_infos`` is off, as the Gymnasium and PettingZoo envs set it: they read the terms
+  from ``last_terms``, ``(num_envs, n_agents, n_terms)``).
 
 Safety (every step, per vehicle), swept over the whole step ``[t, t + dt]``, not only its end
 (:mod:`auv_envs.tasks.swept`): ``altitude_m``, the least height above the seabed under the
