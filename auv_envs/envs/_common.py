@@ -183,10 +183,12 @@ def infos_per_agent(
         template.update(extra)
     fnames, bkeys = plan.fnames, plan.bkeys
     out = {}
+    # (the blocks have one row per key by construction: zips that stop at the keys, without
+    # running the array's iterator to its end, which costs about a microsecond each)
     for name, i in zip(names, indices, strict=True):
         row = template.copy()
-        row.update(zip(fnames, fblock[:, i], strict=True))
-        row.update(zip(bkeys, bblock[:, i], strict=True))
+        row.update(zip(fnames, fblock[:, i], strict=False))
+        row.update(zip(bkeys, bblock[:, i], strict=False))
         out[name] = row
     return out
 

@@ -190,7 +190,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         if self.render_mode == "human":
             self.render()
         obs = self._obs(obs)
-        return dict(zip(self.possible_agents, obs[0], strict=True)), self._agent_infos(infos)
+        return dict(zip(self.possible_agents, obs[0], strict=False)), self._agent_infos(infos)
 
     def step(self, actions: dict):
         if not self.agents:
@@ -222,7 +222,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         obs = self._obs(obs)
         term, trunc = bool(terminated[0]), bool(truncated[0])
         out = (
-            dict(zip(names, obs[0], strict=True)),
+            dict(zip(names, obs[0], strict=False)),  # (one row per agent: stops at the names)
             dict(zip(names, rewards[0].tolist(), strict=True)),
             dict.fromkeys(names, term),
             dict.fromkeys(names, trunc),
