@@ -142,6 +142,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         self._cast = self.obs_dtype != np.float64
         self.options = options
         self.task = FormationTask(options, num_envs=1)
+        self.task.reward_term_infos = False  # the per-agent infos read task.last_terms
         self.task_agent_names = self.task.agent_names
         self.possible_agents = list(self.task.agent_names)
         self.agents: list[str] = []
@@ -191,7 +192,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         if self.render_mode == "human":
             self.render()
         obs = self._obs(obs)
-        return dict(zip(self.possible_agents, obs[0], strict=True)), self._agent_infos(infos)
+        return dict(zip(self.possible_agents, obs[0], strict=False)), self._agent_infos(infos)
 
     def step(self, actions: dict):
         if not self.agents:
@@ -223,7 +224,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         obs = self._obs(obs)
         term, trunc = bool(terminated[0]), bool(truncated[0])
         out = (
-            dict(zip(names, obs[0], strict=True)),
+            dict(zip(names, obs[0], strict=False)),  # (one row per agent: stops at the names)
             dict(zip(names, rewards[0].tolist(), strict=True)),
             dict.fromkeys(names, term),
             dict.fromkeys(names, trunc),

@@ -11,7 +11,9 @@ it into an RL problem with no RL library and no Python loop over environments:
 * ``step(actions (num_envs, n_agents, act_dim))`` returns ``obs (num_envs, n_agents, obs_dim)``,
   ``rewards (num_envs, n_agents)``, ``terminated (num_envs,)``, ``truncated (num_envs,)`` and
   ``infos``: a dict of ``(num_envs, n_agents)`` arrays (SI units) plus ``infos["reward_terms"]``,
-  a dict of ``(num_envs, n_agents)`` arrays of the unweighted terms.
+  a dict of ``(num_envs, n_agents)`` arrays of the unweighted terms (left out when the task's
+  ``reward_term_infos`` is off, as the Gymnasium and PettingZoo envs set it: they read the terms
+  from ``last_terms``, ``(num_envs, n_agents, n_terms)``).
 
 Safety (every step, per vehicle), swept over the whole step ``[t, t + dt]``, not only its end
 (:mod:`auv_envs.tasks.swept`): ``altitude_m``, the least height above the seabed under the
@@ -118,6 +120,10 @@ class BaseTask:
     #: step by one compiled call where it applies (:mod:`auv_envs.tasks.fused`); False: the
     #: stage-by-stage step (the same values), e.g. to compare the two
     use_fused_step = True
+    #: whether ``step``'s infos carry ``"reward_terms"`` (the dict of term views); an adapter
+    #: that reads the terms from :attr:`last_terms` instead turns it off (one view per term
+    #: less at every step; every other info the same)
+    reward_term_infos = True
     _fused: FusedStep | bool | None = None
 
     def __init__(
@@ -301,6 +307,8 @@ class BaseTask:
             obs = self.layout.build(self.sim)
             rewards, infos = self._rewards(None, s_prev, a)
             terminated, truncated = self._done(infos)
+            if not self.reward_term_infos:
+                del infos["reward_terms"]
         done = terminated | truncated
         if done.any():  # the episode's inspection coverage, (num_envs,) arrays, NaN elsewhere
             infos["coverage"] = self.coverage.summary(done)

@@ -35,7 +35,12 @@ channel's random draws and message quantisation (``AcousticChannel.kernel_inputs
 before the physics and do not depend on it), the ocean current's update (after, as in
 ``Simulator.step``), the weighted sum of the reward terms (the reference's ``stacked @
 weights``), the fine observation features when configured, and the infos dict of views into the
-kernel's output arrays. ``tests/test_fused_step.py`` checks that fused and unfused steps agree
+kernel's output arrays. The arguments that stay the same from step to step (the simulator's,
+the channel's and the task's arrays, tables and settings) are built once and kept while every
+attribute they come from is the same object (a setting changed between steps takes effect at
+the next); on the serial path they travel as one :class:`StaticArgs` object, so that the call
+unboxes about 20 arrays rather than about 110 (:func:`packed_step` puts the tuples together in
+the compiled code). ``tests/test_fused_step.py`` checks that fused and unfused steps agree
 bit for bit over whole episodes of every supported configuration (the modem presets with and
 without TDMA and timestamps, both leader-failure modes with their takeovers, bursts), and
 against the NumPy backend.
@@ -46,6 +51,8 @@ subclass with its own ``_after_sim`` hook (``_before_sim`` is applied on both pa
 """
 
 from __future__ import annotations
+
+import operator
 
 import numpy as np
 
@@ -58,7 +65,7 @@ from auv_envs.tasks.coverage import _update_kernel, _update_parallel
 from auv_envs.tasks.infos import compiled_safety, info_dict, term_views
 from auv_envs.tasks.observations import AGE_BOUND, AGE_SCALE, _age_reference_s
 
-__all__ = ["FusedStep", "fused_step", "fused_unsupported_reason", "threaded_step"]
+__all__ = ["FusedStep", "fused_step", "fused_unsupported_reason", "packed_step", "threaded_step"]
 
 #: columns of the observables buffer (``kernels.OBS_FIELDS``) the Python side reads
 _V_T, _S_E, _Y_E, _PSI_E, _DEPTH, _SIGMA = (
@@ -223,8 +230,60 @@ if tk.HAVE_NUMBA:
         # 8. episode ends
         episode_ends(state, leader, pidx, lengths, bout, done)
 
+    from numba.core import types as _nbt
+    from numba.experimental import structref
+
+    @structref.register
+    class _StaticArgsType(_nbt.StructRef):
+        def preprocess_fields(self, fields):
+            return tuple((name, _nbt.unliteral(t)) for name, t in fields)
+
+    class StaticArgs(structref.StructRefProxy):
+        """:func:`fused_step`'s arguments that stay the same from step to step, in one object:
+        a call unboxes it at the cost of one argument, not of its ~90 arrays (:func:`packed_step`).
+        Its fields hold the arrays themselves (the kernel writes into them in place)."""
+
+    #: the parts of fused_step's argument tuples in StaticArgs (packed_step puts them together)
+    STATIC_FIELDS = ("dyn_head", "dyn_tail", "chan_head", "chan_tail", "obsv_head", "own",
+                     "shared_tail", "form_head", "form_tail", "cov", "terms_head", "terms_mid",
+                     "terms_bits", "done_mid")  # fmt: skip
+    structref.define_proxy(StaticArgs, _StaticArgsType, list(STATIC_FIELDS))
+
+    @numba.njit(cache=True)
+    def new_static_args(
+        dyn_head, dyn_tail, chan_head, chan_tail, obsv_head, own, shared_tail, form_head,
+        form_tail, cov, terms_head, terms_mid, terms_bits, done_mid,
+    ):  # fmt: skip
+        """A :class:`StaticArgs` (built by a cached compiled function: no compilation per
+        process)."""
+        return StaticArgs(dyn_head, dyn_tail, chan_head, chan_tail, obsv_head, own, shared_tail,
+                          form_head, form_tail, cov, terms_head, terms_mid, terms_bits,
+                          done_mid)  # fmt: skip
+
+    @numba.njit(cache=True, nogil=True)
+    def packed_step(s, dyn, chan, fail, ob, obs, shared, form, terms, done):
+        """:func:`fused_step` with its per-step-constant arguments in ``s`` (a
+        :class:`StaticArgs`) and the rest, per step: ``dyn (command, current)``, ``chan``
+        (the channel's time and inputs), ``fail``, the observables ``ob`` and observations
+        ``obs``, ``shared (on, ref, val, t_new)``, ``form (delta, dist, slot)``, ``terms (a,
+        bits, stacked, fout, bout)``, ``done (step_count, terminated, truncated, end)``. The
+        same call with the same tuples (only put together here)."""
+        fused_step(
+            (*s.dyn_head, dyn[0], dyn[1], *s.dyn_tail),
+            (*s.chan_head, *chan, *s.chan_tail),
+            fail,
+            (*s.obsv_head, ob),
+            (*s.own, obs),
+            (*shared, *s.shared_tail),
+            (*s.form_head, *form, *s.form_tail),
+            s.cov,
+            (*s.terms_head, terms[0], *s.terms_mid, terms[1], *s.terms_bits, *terms[2:]),
+            (done[0], *s.done_mid, done[1], done[2], done[3]),
+        )
+
 else:  # pragma: no cover - exercised on machines without numba
     fused_step = leader_failure = start_of_step = leader_sigma = episode_ends = None
+    packed_step = new_static_args = None
 
 
 def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) -> None:
@@ -277,7 +336,8 @@ def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) ->
 
 
 def _drop_stale_cache() -> None:
-    """Numba's on-disk cache of :func:`fused_step` is keyed by this file only, while the
+    """Numba's on-disk cache of :func:`fused_step` (and :func:`packed_step`) is keyed by this
+    file only, while the
     kernels it calls live in other modules: when any of those files changed since the cache
     was written, the cached machine code would call the old kernels (a crash). Flush it then;
     the stamp of the callees' files is kept beside the cache."""
@@ -298,7 +358,8 @@ def _drop_stale_cache() -> None:
         except OSError:
             old = None
         if old != stamp:
-            cache.flush()
+            for f in (fused_step, packed_step, new_static_args):  # (packed_step calls it)
+                f._cache.flush()
             with open(path, "w") as fh:
                 fh.write(stamp)
     except (OSError, AttributeError):  # no writable cache (then Numba compiles afresh)
@@ -357,6 +418,8 @@ class FusedStep:
             am.centre, am.half_range))  # fmt: skip
         self._limits_of, self._limits = (None, None), ()
         self._max_steps_key = self._max_steps = None
+        self._static_of = None  # the sources of the cached arguments (_sources)
+        self._packed = None  # those arguments as one StaticArgs (the serial path)
         self._sent_from = np.zeros((E, V, 3))
         self._cos_e, self._hits = np.zeros((E, V)), np.zeros((E, V), dtype=np.int64)  # internal
         self._s_prev = np.zeros((E, V))
@@ -395,6 +458,13 @@ class FusedStep:
                             0, np.zeros(18), z2, z2, zb2, zi2, zi2, z2, z3, z3, z3, z3, z3, z3,
                             zb3, zi3, zi3, zi3, zi3.astype(np.int8), zi3, no_air)  # fmt: skip
 
+    def __getstate__(self) -> dict:
+        """Picklable (copies, subprocess vector envs): the kept arguments are left out (the
+        compiled :class:`StaticArgs` does not pickle) and rebuilt at the next step."""
+        state = self.__dict__.copy()
+        state["_static_of"] = state["_packed"] = None
+        return state
+
     def prepare_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
         """``(a, command)``: the actions checked (:func:`~auv_envs.tasks.actions.check_actions`'s
         errors), clipped into [-1, 1], and their saturated physical commands."""
@@ -431,93 +501,164 @@ class FusedStep:
         return (True, bool(task._fail_stop), t_new, task._failed_at, float(task._timeout),
                 task._frozen)  # fmt: skip
 
-    def _channel_args(self, tx, values):
+    def _sources(self, max_steps) -> tuple:
+        """Every task, simulator and channel attribute the kernel's per-step-constant
+        arguments are built from (read afresh at every step: a setting changed between steps
+        takes effect at the next, as on the stage-by-stage path)."""
+        task = self.task
+        sim = task.sim
+        ch = sim.channel
+        lay = task.layout
+        cv = task.coverage
+        return (
+            sim.state, sim.path_index, sim._params, sim._code, sim._integ, sim.config,
+            sim._tables, sim.bank, sim.n_substeps, sim.track, sim.lateral_offsets,
+            sim.pipeline_bank, sim.pipeline_index, ch, max_steps, task.terminate_on_grounding,
+            task.terminate_on_collision, task._slope, task.collision_distance_m,
+            task.near_miss_distance_m, task._span, task.lost_distance_m, task._progress_scale,
+            task._ptab, task._level, task._cmd_dim, task._bits_scale, task._codes, task.leader,
+            getattr(task, "failed", None), cv, cv._seen, cv._sigma_lo, cv._sigma_hi, lay,
+            lay.message_scale, getattr(lay, "_others_c", None), getattr(lay, "_lane_c", None),
+            lay.own_dim,
+        ) + (() if ch is None else ch.kernel_state() + ch.airtime_state())  # fmt: skip
+
+    def _build_static(self, max_steps) -> None:
+        """The kernel's argument parts that stay the same from step to step (their sources:
+        :meth:`_sources`), as the kernel's fixed types."""
+        self._static_of = None  # until every part is built (a bad setting raises midway)
+        task = self.task
+        sim = task.sim
+        b, pb, cfg = sim.bank, sim.pipeline_bank, sim.config
+        self._dyn_head = (sim.state,)
+        self._dyn_tail = (sim.path_index, sim._params, int(sim._code), int(sim._integ),
+                          float(cfg.dt_s), sim._tables, int(b.kmax), b.ds, b.n_samples,
+                          b.lengths, int(sim.n_substeps), sim.track)  # fmt: skip
+        self._obsv_head = (sim.lateral_offsets, pb.psi_start, sim.pipeline_index,
+                           float(cfg.virtual_target_gain))  # fmt: skip
+        lay = task.layout
+        E, V = task.num_envs, task.n_agents
+        if self._has_shared:
+            self._shared_mid = (lay._others_c, float(lay.message_scale), AGE_SCALE, AGE_BOUND,
+                                lay._lane_c, int(lay.own_dim))  # fmt: skip
+        else:  # not read (the shared stage is skipped): arrays of the same types
+            z3 = np.zeros((E, V, V))
+            self._shared_off = (False, z3, z3)
+            self._shared_mid = (self._no_others, 1.0, 1.0, 1.0, self._no_lane, 0)
+        leader = task.leader if task.leader is not None else self._leader0
+        failed = getattr(task, "failed", self._no_failed)
+        self._form_tail = (leader, failed, self._sigma_lead)
+        cv = task.coverage
+        self._cov = (cv._seen, cv._sigma_lo, cv._sigma_hi) + self._cov_static + (self._hits,)
+        limits = tuple(float(x) for x in (task._slope, task.collision_distance_m,
+                       task.near_miss_distance_m, task._span, task.lost_distance_m,
+                       task._progress_scale))  # fmt: skip
+        self._terms_head = (self._cos_e, task._ptab, int(pb.kmax), pb.ds, pb.n_samples,
+                            pb.lengths) + limits + (pb.psi_start, task._level)  # fmt: skip
+        self._terms_mid = (int(task._cmd_dim),)
+        self._terms_bits = (float(task._bits_scale), task._codes)
+        self._done_mid = (max_steps, bool(task.terminate_on_grounding),
+                          bool(task.terminate_on_collision))  # fmt: skip
+        self._n_terms = task._codes.shape[0]
+        ch = sim.channel
+        if ch is None:
+            nc = self._no_channel
+            self._chan_head, self._no_chan_step, self._chan_tail = nc[:3], nc[3:8], nc[8:]
+        else:
+            self._chan_head = (True, self._sent_from, self._s_prev)
+            self._chan_tail = ch.kernel_state() + (ch.airtime_state(),)
+        self._form_head = (self._has_form,) + self._form_static
+        if not self.parallel:
+            self._packed = new_static_args(
+                self._dyn_head, self._dyn_tail, self._chan_head, self._chan_tail,
+                self._obsv_head, self._own_static, self._shared_mid, self._form_head,
+                self._form_tail, self._cov, self._terms_head, self._terms_mid, self._terms_bits,
+                self._done_mid,
+            )  # fmt: skip
+
+    def _channel_step(self, tx, values):
+        """The channel's per-step arguments ``(t, transmit, decoded, draws, code, params)``
+        (TDMA's schedule applied to ``tx``; the loss draws taken from the stream)."""
         sim = self.task.sim
         ch = sim.channel
         t = sim.time_s
-        if ch is None:
-            return self._no_channel
         if ch.config.tdma_slot_s is not None:
             tx = ch._schedule(t, tx)
-        inputs = ch.kernel_inputs(tx, values, sim.rng.view(None))
-        return (True, self._sent_from, self._s_prev, t) + inputs + ch.kernel_state() + (
-            ch.airtime_state(),)  # fmt: skip
+        return (t,) + ch.kernel_inputs(tx, values, sim.rng.view(None))
 
     def step(self, a: np.ndarray, command: np.ndarray, tx, message):
         """One step of every env under clipped actions ``a`` and saturated ``command``;
         ``tx``/``message``: the task's transmit decision (``message`` None: each sender's
-        pipeline arc length at the start of the step)."""
+        pipeline arc length at the start of the step).
+
+        The kernel's arguments that do not change from step to step are built once and kept
+        while every attribute they come from (:meth:`_sources`) is the same object; the arrays
+        the step returns or keeps (observations, rewards, terms, infos, ends) are new at every
+        step, so what a caller holds from an earlier step is never overwritten."""
         task = self.task
         sim = task.sim
         E, V = task.num_envs, task.n_agents
-        b = sim.bank
         # the task's settings, read at every step (as unfused) and checked before anything
         # changes, as the kernel's fixed types
         ms = task.max_steps
         key = (type(ms), ms) if isinstance(ms, (int, float, np.number)) else None
         if key is None or key != self._max_steps_key:  # (a scalar is converted once)
             self._max_steps, self._max_steps_key = _per_env(ms, "max_steps", E), key
-        max_steps = self._max_steps
-        flags = (bool(task.terminate_on_grounding), bool(task.terminate_on_collision))
-        limits = tuple(float(x) for x in (task._slope, task.collision_distance_m,
-                       task.near_miss_distance_m, task._span, task.lost_distance_m,
-                       task._progress_scale))  # fmt: skip
+        sources = self._sources(self._max_steps)
+        old = self._static_of
+        if old is None or not all(map(operator.is_, sources, old)):
+            self._build_static(self._max_steps)
+            self._static_of = sources
+        ch = sim.channel
         # the channel's draws are undone if the call fails
-        counters = sim.rng.counters.copy() if sim.channel is not None else None
-        if sim.channel is not None:
+        counters = sim.rng.counters.copy() if ch is not None else None
+        if ch is not None:
             if message is None:
                 values = sim.observables_buffer()[..., _SIGMA]  # at the start of the step
             else:
                 values = np.asarray(message, dtype=float)
-            chan = self._channel_args(tx, values)
+            chan = self._channel_step(tx, values)
         else:
-            chan = self._channel_args(None, None)
-        dyn = (sim.state, command, sim.current.velocity(), sim.path_index, sim._params,
-               int(sim._code), int(sim._integ), float(sim.config.dt_s), sim._tables, int(b.kmax),
-               b.ds, b.n_samples, b.lengths, int(sim.n_substeps), sim.track)  # fmt: skip
+            chan = self._no_chan_step
+        dyn = (command, sim.current.velocity())
         ob = np.empty((E, V, len(ck.OBS_FIELDS)))
-        obsv = (sim.lateral_offsets, sim.pipeline_bank.psi_start, sim.pipeline_index,
-                float(sim.config.virtual_target_gain), ob)  # fmt: skip
         lay = task.layout
         obs = np.empty((E, V, lay._fine_start))
-        own = self._own_static + (obs,)
         t_new = sim.time_s + sim.config.dt_s
-        ch = sim.channel
         if self._has_shared:
-            shared = (True, _age_reference_s(ch), ch.last_value, t_new, lay._others_c,
-                      float(lay.message_scale), AGE_SCALE, AGE_BOUND, lay._lane_c,
-                      int(lay.own_dim))  # fmt: skip
-        else:  # not read (the shared stage is skipped): arrays of the same types
-            z3 = np.zeros((E, V, V))
-            shared = (False, z3, z3, t_new, self._no_others, 1.0, 1.0, 1.0, self._no_lane, 0)
+            shared = (True, _age_reference_s(ch), ch.last_value, t_new)
+        else:
+            shared = self._shared_off + (t_new,)
         delta = np.zeros((E, V))
         dist = np.zeros((E, V))
         slot = np.empty((E, V, 3)) if self._has_form else task.last_slot_xyz  # NaN-filled
-        leader = task.leader if task.leader is not None else self._leader0
-        failed = getattr(task, "failed", self._no_failed)
-        form = (self._has_form,) + self._form_static + (delta, dist, slot, leader, failed,
-                                                        self._sigma_lead)  # fmt: skip
-        cv = task.coverage
-        cov = (cv._seen, cv._sigma_lo, cv._sigma_hi) + self._cov_static + (self._hits,)
-        T = task._codes.shape[0]
-        stacked = np.empty((E, V, T))
+        stacked = np.empty((E, V, self._n_terms))
         fout = np.empty((3, E, V))
         bout = np.empty((4, E, V), dtype=bool)
         bits = np.zeros((E, V))
-        cos_e = self._cos_e
-        pb = sim.pipeline_bank
-        terms = (cos_e, task._ptab, int(pb.kmax), pb.ds, pb.n_samples, pb.lengths) + limits + (
-            pb.psi_start, task._level, a, int(task._cmd_dim), bits, float(task._bits_scale),
-            task._codes, stacked, fout, bout)  # fmt: skip
         step_count = sim.step_count + 1  # Simulator.step's increment, read by the truncation
         terminated = np.empty(E, dtype=bool)
         truncated = np.empty(E, dtype=bool)
         end = np.empty(E, dtype=bool)
-        done = (step_count, max_steps) + flags + (terminated, truncated, end)
-        fail = self._fail_args(t_new)
-        run = threaded_step if self.parallel else fused_step
+        fail = self._fail_args(t_new) if self._has_fail else self._no_fail
         try:
-            run(dyn, chan, fail, obsv, own, shared, form, cov, terms, done)
+            if self.parallel:  # fused_step's argument tuples, put together here
+                threaded_step(
+                    self._dyn_head + dyn + self._dyn_tail,
+                    self._chan_head + chan + self._chan_tail,
+                    fail,
+                    self._obsv_head + (ob,),
+                    self._own_static + (obs,),
+                    shared + self._shared_mid,
+                    self._form_head + (delta, dist, slot) + self._form_tail,
+                    self._cov,
+                    self._terms_head + (a,) + self._terms_mid + (bits,) + self._terms_bits
+                    + (stacked, fout, bout),
+                    (step_count,) + self._done_mid + (terminated, truncated, end),
+                )  # fmt: skip
+            else:  # the same tuples, put together in the compiled call
+                packed_step(self._packed, dyn, chan, fail, ob, obs, shared, (delta, dist, slot),
+                            (a, bits, stacked, fout, bout),
+                            (step_count, terminated, truncated, end))  # fmt: skip
         except BaseException:
             if counters is not None:
                 sim.rng.counters[...] = counters
@@ -529,16 +670,16 @@ class FusedStep:
             sim.current.step(sim.config.dt_s, sim.rng.view(None))
         sim.time_s = t_new
         sim.set_observables_buffer(ob)
-        cv._pidx = sim.pipeline_index
+        task.coverage._pidx = sim.pipeline_index
         if self._lane_only:
             obs[..., lay.own_dim :] = lay._lane
         obs = lay.add_fine(obs, sim, None, None)
         # rewards and infos (the layout of auv_envs.tasks.infos)
         rewards = stacked @ task.weights
         errors = (ob[..., _Y_E], ob[..., _S_E], ob[..., _PSI_E], ob[..., _DEPTH], ob[..., _V_T])
+        terms = term_views(task.term_names, stacked) if task.reward_term_infos else None
         infos = info_dict(errors, fout[2], bits, delta, dist, bout[2], compiled_safety(fout, bout),
-                          task._extra_infos(None), rewards,
-                          term_views(task.term_names, stacked))  # fmt: skip
+                          task._extra_infos(None), rewards, terms)  # fmt: skip
         task.last_delta_s, task.last_slot_xyz, task.last_terms = delta, slot, stacked
         infos["reached_end"] = end
         return obs, rewards, terminated, truncated, infos
