@@ -186,7 +186,10 @@ def test_quick_benchmark_with_the_shipped_models_fills_every_column(tmp_path):
     cfg = {**QUICK_TINY, "runs": shipped["runs"]}
     out = tmp_path / "quick"
     assert (
-        benchmark.main(["--config", str(write(tmp_path, cfg)), "--out", str(out), "--quick"]) == 0
+        benchmark.main(
+            ["--config", str(write(tmp_path, cfg)), "--out", str(out), "--quick", "--no-plots"]
+        )
+        == 0
     )
     with (out / "results.csv").open() as f:
         rows = list(csv.DictReader(f))
