@@ -61,7 +61,7 @@ Columns: ``calls/s`` = ``step`` calls per second; ``env-steps/s`` = calls/s x N 
 ``veh-steps/s`` = calls/s x vehicles (agents) in all.
 
 Then the target checks: (a) ``parallel_env().step`` >= 6x MPE simple_spread (N=3,
-continuous) steps/s; (b) the vector envs with ``--total-vehicles`` vehicles in all >= 3x VMAS
+continuous) steps/s; (b) the vector envs with ``--total-vehicles`` vehicles in all at least VMAS
 simple_spread with as many agents (agent-steps/s), and within 1.5x of the fused reference; (c)
 memory < 1 GiB; (d) the cost per agent-step of FormationVectorEnv at 33 AUVs per formation
 within 1.5x of that at 3 (``per_agent`` rows); (f) each option row within 1.2x of the

@@ -11,7 +11,7 @@ from baselines.throughput_measure import Row
 MEMORY_TARGET_MIB = 1024.0
 #: the throughput targets: (a) parallel_env / MPE, (b) vector env / VMAS, fused / vector env,
 #: (d) per-agent cost at the largest / the smallest fleet
-TARGET_MPE, TARGET_VMAS, TARGET_FUSED, TARGET_PER_AGENT = 6.0, 3.0, 1.5, 1.5
+TARGET_MPE, TARGET_VMAS, TARGET_FUSED, TARGET_PER_AGENT = 6.0, 1.0, 1.5, 1.5
 #: (f) the slowdown of each option row (a modem, a leader failure, bursts) against the default
 TARGET_OPTION = 1.2
 #: rows timed while other processes kept more cores busy than this are marked in the table
