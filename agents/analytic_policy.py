@@ -23,7 +23,12 @@ from __future__ import annotations
 import numpy as np
 
 from auv_envs.control import CurrentAwareGains, PathFollowingGains
-from auv_envs.control.analytic import AnalyticCore, mission_speed_limit, mission_speed_source
+from auv_envs.control.analytic import (
+    AnalyticCore,
+    mission_speed_limit,
+    mission_speed_source,
+    pipeline_index_source,
+)
 
 __all__ = ["AnalyticCore", "AnalyticPolicy", "SteeringPolicy", "mission_speed_limit"]
 
@@ -96,6 +101,7 @@ class AnalyticPolicy:
             inner.action_map,
             variant,
             leader_speed_source=mission_speed_source(inner),
+            pipeline_index_source=pipeline_index_source(inner),
             **kw,
         )
 
@@ -170,4 +176,5 @@ class SteeringPolicy(AnalyticPolicy):
             variant,
             self._gains_arg,
             leader_speed_source=mission_speed_source(inner),
+            pipeline_index_source=pipeline_index_source(inner),
         )

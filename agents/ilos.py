@@ -146,10 +146,14 @@ class ILOSCore(AnalyticCore):
     follower is ILOS) and ``gains`` (default :class:`ILOSGains`).
     """
 
+    _state_names = (*AnalyticCore._state_names, "integral")
+
     def __init__(self, options, layout, action_map, variant: str = "feedforward",
-                 gains: ILOSGains | None = None, leader_speed_source=None):  # fmt: skip
+                 gains: ILOSGains | None = None, leader_speed_source=None,
+                 pipeline_index_source=None):  # fmt: skip
         super().__init__(options, layout, action_map, variant,
-                         leader_speed_source=leader_speed_source)  # fmt: skip
+                         leader_speed_source=leader_speed_source,
+                         pipeline_index_source=pipeline_index_source)  # fmt: skip
         if gains is None:
             under = isinstance(self.controller.model, UnderactuatedModel)
             gains = ILOSGains.underactuated() if under else ILOSGains()
@@ -205,7 +209,12 @@ class ILOSCore(AnalyticCore):
             return model.inner_loop(body[:, 0], body[:, 1], body[:, 2], kin[:, 0], kin[:, 1])
         return model.saturate(kin)
 
-    def act(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
+    def _for_pipeline(self, options, leader_speed_source) -> ILOSCore:
+        """This core's law on ``options`` (one pipeline of a bank, see AnalyticCore)."""
+        return ILOSCore(options, self.layout, self.action_map, self.variant, self.gains,
+                  leader_speed_source=leader_speed_source)  # fmt: skip
+
+    def _act_one(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
         """``obs (E, K, obs_dim)`` -> normalised actions ``(E, K, act_dim)`` (float64)."""
         E, K = np.shape(obs)[:2]
         inp, who, fallback, leading = self._inputs(obs, agents)

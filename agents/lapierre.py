@@ -225,9 +225,11 @@ class LapierreCore(AnalyticCore):
     _finish = ILOSCore._finish
 
     def __init__(self, options, layout, action_map, variant: str = "feedforward",
-                 gains: LapierreGains | None = None, leader_speed_source=None):  # fmt: skip
+                 gains: LapierreGains | None = None, leader_speed_source=None,
+                 pipeline_index_source=None):  # fmt: skip
         super().__init__(options, layout, action_map, variant,
-                         leader_speed_source=leader_speed_source)  # fmt: skip
+                         leader_speed_source=leader_speed_source,
+                         pipeline_index_source=pipeline_index_source)  # fmt: skip
         model = self.controller.model
         self.underactuated = isinstance(model, UnderactuatedModel)
         if gains is None:
@@ -277,7 +279,12 @@ class LapierreCore(AnalyticCore):
         d = model.body_derivatives(x, hold)
         return (u * d[:, 1] - v * d[:, 0]) / np.maximum(u * u + v * v, MIN_SPEED_SQ)
 
-    def act(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
+    def _for_pipeline(self, options, leader_speed_source) -> LapierreCore:
+        """This core's law on ``options`` (one pipeline of a bank, see AnalyticCore)."""
+        return LapierreCore(options, self.layout, self.action_map, self.variant, self.gains,
+                  leader_speed_source=leader_speed_source)  # fmt: skip
+
+    def _act_one(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
         """``obs (E, K, obs_dim)`` -> normalised actions ``(E, K, act_dim)`` (float64)."""
         E, K = np.shape(obs)[:2]
         inp, who, fallback, leading = self._inputs(obs, agents)

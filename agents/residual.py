@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from auv_envs.control import PATH_VARIANTS, VARIANTS, PathFollowingGains
-from auv_envs.control.analytic import AnalyticCore, mission_speed_source
+from auv_envs.control.analytic import AnalyticCore, mission_speed_source, pipeline_index_source
 
 __all__ = [
     "DEFAULT_SCALE",
@@ -196,6 +196,7 @@ class ResidualAnalytic:
             spec.variant,
             path_variant=spec.path_variant,
             leader_speed_source=mission_speed_source(task),
+            pipeline_index_source=pipeline_index_source(task),
             **spec.gains_for(task),
         )
 

@@ -47,6 +47,18 @@ continuous broadcast, thinned by ``broadcast_period_s``), the others keep theirs
 ``"learned"`` message mode it sends its generalised along-path length / arc_scale_m (for the
 leader, its own s), which the followers decode as s_1.
 
+A bank of pipelines (``pipeline="random"``, ``pipelines=[...]`` or a ``random_curvature`` bank
+of ``count > 1``): every env flies its own pipeline of the bank for the episode. The mission's
+map is known to the vehicles: the core reads each env's pipeline index (its position in the
+bank, ``SimConfig.pipeline_specs``) from the task through ``pipeline_index_source``
+(:func:`pipeline_index_source`), as it reads the mission speed through
+``leader_speed_source``, and flies each env with the laws built on that env's pipeline alone
+(its own :class:`FleetController`, lane tables and ``v_max``, :func:`mission_speed_limit` of that
+pipeline): an env's actions are those of an ``AnalyticCore`` built on its pipeline, bit for bit.
+The per-pipeline laws are built when a pipeline is first flown; the stateful laws' estimates
+stay per env in this core. One vehicle flies any bank without the index (nothing of its law
+depends on the pipeline).
+
 Actions are float64 (the action spaces are float32 Boxes; the envs accept both), so the
 reconstruction loses no precision.
 
@@ -69,6 +81,7 @@ bit-identical to the law without this option.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -89,7 +102,7 @@ from auv_envs.core.mission import controller_speed_limit, peak_mission_speed
 from auv_envs.core.pipelines import make_pipeline
 from auv_envs.core.vehicles import make_model
 
-__all__ = ["AnalyticCore", "mission_speed_limit", "mission_speed_source"]
+__all__ = ["AnalyticCore", "mission_speed_limit", "mission_speed_source", "pipeline_index_source"]
 
 
 def mission_speed_limit(options, pipeline: PathTable) -> float:
@@ -124,7 +137,15 @@ class AnalyticCore:
             a given ``k1`` must equal it).
         k_v: the followers' speed-adaptation gain (m/s, default
             :attr:`CoordinationGains.k_v`, the paper's 3.0).
+        pipeline_index_source: a callable returning each env's pipeline index now ``(E,)``
+            (integers in ``[0, number of pipelines)``, e.g. ``lambda: task.sim.pipeline_index``,
+            :func:`pipeline_index_source`): needed by a formation on a bank of pipelines
+            (module docstring), ignored with one pipeline or one vehicle.
     """
+
+    #: the per-env states of the stateful laws (``(E, ...)`` arrays or None), kept by a
+    #: bank's core and handed to its per-pipeline cores row by row
+    _state_names: tuple[str, ...] = ("current_estimate",)
 
     def __init__(
         self,
@@ -137,6 +158,7 @@ class AnalyticCore:
         current_gains: CurrentAwareGains | None = None,
         leader_speed_source: Callable[[], np.ndarray] | None = None,
         k_v: float | None = None,
+        pipeline_index_source: Callable[[], np.ndarray] | None = None,
     ):
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
@@ -155,11 +177,27 @@ class AnalyticCore:
         self.current_estimate: np.ndarray | None = None
         self.layout, self.action_map = layout, action_map
         self.n_vehicles = cfg.n_vehicles
-        if cfg.n_vehicles > 1 and cfg.pipelines is not None:
-            raise ValueError(
-                "AnalyticPolicy needs the mission's pipeline: the formation must "
-                "use a single pipeline (not pipeline='random' / pipelines=[...])"
-            )
+        self.options = options
+        self._laws_args = {"path_gains": path_gains, "path_variant": path_variant,
+                           "current_gains": current_gains, "k_v": k_v}  # fmt: skip
+        #: () -> (E,) each env's pipeline index, or None (one pipeline)
+        self.pipeline_index_source = None
+        #: the bank's pipeline specs (a formation on several pipelines), else None
+        self._bank: tuple | None = None
+        self._cores: dict[int, AnalyticCore] = {}
+        self._group_speed: np.ndarray | None = None
+        if cfg.n_vehicles > 1 and cfg.pipelines is not None and len(cfg.pipelines) > 1:
+            if pipeline_index_source is None or not callable(pipeline_index_source):
+                raise ValueError(
+                    f"pipeline_index_source: the formation flies a bank of {len(cfg.pipelines)} "
+                    "pipelines (pipeline='random', pipelines=[...] or a random_curvature bank "
+                    "of count > 1), so the analytic controller needs each env's pipeline "
+                    "index: pass pipeline_index_source=a callable returning (num_envs,) "
+                    "indices, e.g. auv_envs.control.analytic.pipeline_index_source(task), got "
+                    f"{pipeline_index_source!r}"
+                )
+            self._bank = tuple(cfg.pipelines)
+            self.pipeline_index_source = pipeline_index_source
         spec = cfg.pipeline if cfg.pipelines is None else cfg.pipelines[0]
         pipeline = make_pipeline(spec, cfg.table_spacing_m)
         self.d = np.asarray(cfg.lateral_offsets_m, dtype=float)
@@ -236,12 +274,131 @@ class AnalyticCore:
         own = self.current_estimate[np.repeat(np.arange(E), K), who]  # (E*K, 2)
         return np.repeat(own[:, None, :], V, axis=1)
 
-    def own_sigma(self, s: np.ndarray, who: np.ndarray) -> np.ndarray:
+    def own_sigma(
+        self, s: np.ndarray, who: np.ndarray, pipeline: np.ndarray | None = None
+    ) -> np.ndarray:
         """Pipeline arc length (m) of vehicles ``who`` whose virtual targets are at lane arc
         lengths ``s`` (m): ``sigma_n = s + d_n (psi_Fn(s) - psi_F1(0))``, the inverse of the
-        along-path map ``g_n`` (as ``Simulator.sigma_of``)."""
-        psi = self._lanes.psi_at(who, s)
-        return s + self.d[who] * (psi - self._psi0)
+        along-path map ``g_n`` (as ``Simulator.sigma_of``). On a bank, ``pipeline`` gives each
+        row's pipeline index (default: the rows are env-major, ``E * K`` of them, each env's
+        from ``pipeline_index_source``)."""
+        if self._bank is None:
+            psi = self._lanes.psi_at(who, s)
+            return s + self.d[who] * (psi - self._psi0)
+        s, who = np.asarray(s, dtype=float), np.asarray(who, dtype=np.intp)
+        if pipeline is None:
+            env_pipe = self.pipeline_indices()
+            if s.shape[0] % env_pipe.shape[0]:
+                raise ValueError(
+                    f"own_sigma: {s.shape[0]} rows are not env-major rows of "
+                    f"{env_pipe.shape[0]} env(s); pass pipeline= (one index per row)"
+                )
+            pipeline = np.repeat(env_pipe, s.shape[0] // env_pipe.shape[0])
+        pipeline = np.asarray(pipeline, dtype=np.intp)
+        out = np.empty(s.shape)
+        for p in np.unique(pipeline):
+            m = pipeline == p
+            out[m] = self._core_of(int(p)).own_sigma(s[m], who[m])
+        return out
+
+    # ------------------------------------------------------------------ bank of pipelines
+    @property
+    def n_pipelines(self) -> int:
+        """Number of pipelines this core flies (1 unless a formation on a bank)."""
+        return 1 if self._bank is None else len(self._bank)
+
+    def pipeline_indices(self, num_envs: int | None = None) -> np.ndarray:
+        """Each env's pipeline index now ``(E,)`` from ``pipeline_index_source`` (zeros of
+        ``num_envs`` with one pipeline), checked: integers in ``[0, n_pipelines)``, ``E ==
+        num_envs`` when given."""
+        if self._bank is None:
+            return np.zeros(1 if num_envs is None else num_envs, dtype=np.intp)
+        raw = np.asarray(self.pipeline_index_source())
+        n = len(self._bank)
+        ok = raw.ndim == 1 and (num_envs is None or raw.shape[0] == num_envs)
+        if ok and raw.size and not np.issubdtype(raw.dtype, np.integer):
+            ok = bool(np.all(raw == np.floor(raw)))
+        idx = raw.astype(np.intp) if ok else raw
+        if not ok or (idx.size and (idx.min() < 0 or idx.max() >= n)):
+            want = "(num_envs,)" if num_envs is None else f"({num_envs},)"
+            raise ValueError(
+                f"pipeline_index_source must return {want} integer pipeline indices in "
+                f"[0, {n}), got {raw!r}"
+            )
+        return idx
+
+    def _core_of(self, p: int) -> AnalyticCore:
+        """The core built on pipeline ``p`` of the bank alone (built on first use)."""
+        core = self._cores.get(p)
+        if core is None:
+            sim = self.options.sim.replace(pipeline=self._bank[p], pipelines=None)
+            source = None
+            if self.leader_speed_source is not None:
+                source = self._group_leader_speed
+            core = self._for_pipeline(dataclasses.replace(self.options, sim=sim), source)
+            self._cores[p] = core
+        return core
+
+    def _group_leader_speed(self) -> np.ndarray:
+        """The leader's mission speed now of the envs a per-pipeline core is acting for."""
+        return self._group_speed
+
+    def _for_pipeline(self, options, leader_speed_source) -> AnalyticCore:
+        """A core of this kind with this core's arguments on ``options`` (one pipeline);
+        subclasses with their own arguments override it."""
+        if (
+            type(self)._for_pipeline is AnalyticCore._for_pipeline
+            and type(self) is not AnalyticCore
+        ):
+            raise NotImplementedError(
+                f"{type(self).__name__} must define _for_pipeline to fly a bank of pipelines"
+            )
+        return AnalyticCore(
+            options, self.layout, self.action_map, self.variant,
+            leader_speed_source=leader_speed_source, **self._laws_args,
+        )  # fmt: skip
+
+    def _on_bank(self, method: str, obs: np.ndarray, agents: np.ndarray | None) -> np.ndarray:
+        """``method`` of each env's per-pipeline core on that env's rows, the per-env states
+        handed in and taken back (module docstring)."""
+        obs = np.asarray(obs, dtype=np.float64)
+        if obs.ndim != 3:
+            raise ValueError(
+                f"obs must be (num_envs, n_agents, {self.layout.dim}), got {obs.shape}"
+            )
+        E = obs.shape[0]
+        pipe = self.pipeline_indices(E)
+        for name in self._state_names:
+            held = getattr(self, name)
+            if held is not None and held.shape[0] != E:
+                raise ValueError(
+                    f"the {type(self).__name__} holds {name} for {held.shape[0]} env(s) but "
+                    f"got observations of {E}; call reset() before changing the batch"
+                )
+        speed = None
+        if self.leader_speed_source is not None:
+            speed = np.asarray(self.leader_speed_source(), dtype=float)
+        out = None
+        for p in np.unique(pipe):
+            rows = np.flatnonzero(pipe == p)
+            core = self._core_of(int(p))
+            if speed is not None:
+                self._group_speed = speed[rows]
+            for name in self._state_names:
+                held = getattr(self, name)
+                setattr(core, name, None if held is None else held[rows])
+            res = getattr(core, method)(obs[rows], agents)
+            for name in self._state_names:
+                part = getattr(core, name)
+                if part is None:
+                    continue
+                if getattr(self, name) is None:
+                    setattr(self, name, np.zeros((E,) + part.shape[1:], dtype=part.dtype))
+                getattr(self, name)[rows] = part
+            if out is None:
+                out = np.empty((E,) + res.shape[1:], dtype=res.dtype)
+            out[rows] = res
+        return out
 
     def _inputs(self, obs: np.ndarray, agents: np.ndarray | None):
         """``(FleetInputs with E*K batch rows, who (E*K,), fallback rows (E*K,) bool)``."""
@@ -324,6 +481,8 @@ class AnalyticCore:
     def delta_s(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
         """The coordination error Delta s (m) each vehicle's controller works with, ``(E, K)``,
         reconstructed from ``obs (E, K, obs_dim)`` as in :meth:`act` (0 for the leader)."""
+        if self._bank is not None:
+            return self._on_bank("delta_s", obs, agents)
         inp, who, fallback, _ = self._inputs(obs, agents)
         ctl = self.controller
         s_dot = ctl.path_gains.k1 * inp.s_e + inp.v_t * np.cos(inp.psi_e)
@@ -332,7 +491,14 @@ class AnalyticCore:
 
     def act(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
         """``obs (E, K, obs_dim)`` of the vehicles ``agents`` (K indices; all when None) ->
-        normalised actions ``(E, K, act_dim)`` (float64)."""
+        normalised actions ``(E, K, act_dim)`` (float64); on a bank each env by the core of
+        its pipeline."""
+        if self._bank is not None:
+            return self._on_bank("_act_one", obs, agents)
+        return self._act_one(obs, agents)
+
+    def _act_one(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`act` on this core's one pipeline (subclasses override this one)."""
         E, K = np.shape(obs)[:2]
         inp, who, fallback, leading = self._inputs(obs, agents)
         x = np.asarray(obs, dtype=np.float64).reshape(E * K, -1)
@@ -371,3 +537,12 @@ def mission_speed_source(task) -> Callable[[], np.ndarray] | None:
     if getattr(task, "mission", None) is None:
         return None
     return task.leader_speed_now
+
+
+def pipeline_index_source(task) -> Callable[[], np.ndarray] | None:
+    """``() -> task.sim.pipeline_index`` (each env's pipeline index now, ``(num_envs,)``) when
+    the task's simulator flies more than one pipeline, else None."""
+    sim = getattr(task, "sim", None)
+    if sim is None or len(getattr(sim, "pipelines", ())) < 2:
+        return None
+    return lambda: task.sim.pipeline_index

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from auv_envs.control.analytic import AnalyticCore, mission_speed_source
+from auv_envs.control.analytic import AnalyticCore, mission_speed_source, pipeline_index_source
 from auv_envs.tasks.actions import check_actions
 from auv_envs.tasks.base import take_rows
 from auv_envs.tasks.formation import FormationTask
@@ -48,6 +48,7 @@ class FormationFollowerTask:
         self.reference = AnalyticCore(
             options, self.layout, self.action_map, options.reference_variant,
             leader_speed_source=mission_speed_source(self.inner),
+            pipeline_index_source=pipeline_index_source(self.inner),
         )  # fmt: skip
         self._full = np.zeros((self.num_envs, V, self.act_dim))
         self._obs = None

@@ -85,7 +85,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvStepReturn,
 )
 
-from auv_envs.control.analytic import AnalyticCore, mission_speed_source
+from auv_envs.control.analytic import AnalyticCore, mission_speed_source, pipeline_index_source
 from auv_envs.envs._common import check_seed
 from auv_envs.tasks.options import FormationOptions
 from auv_envs.vector.formation_vector import FormationVectorEnv
@@ -149,7 +149,8 @@ class FormationSB3VecEnv(VecEnv):
         if not self.learn_leader:
             t = ve.task
             self._leader = AnalyticCore(t.options, t.layout, t.action_map, leader_variant,
-                                        leader_speed_source=mission_speed_source(t))  # fmt: skip
+                                        leader_speed_source=mission_speed_source(t),
+                                        pipeline_index_source=pipeline_index_source(t))  # fmt: skip
             self._leader_index = np.array([0])
         self._actions = np.zeros((self.num_scenarios, ve.n_agents, ve.act_dim))
         self._obs: np.ndarray | None = None
