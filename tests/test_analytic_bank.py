@@ -67,10 +67,8 @@ def test_each_env_flies_the_core_of_its_own_pipeline_bit_for_bit(law):
                 held = getattr(core, name)
                 if held is not None:
                     np.testing.assert_array_equal(held[e], getattr(refs[e], name)[0])
-        np.testing.assert_array_equal(
-            core.delta_s(obs)[:, 1:], np.concatenate([r.delta_s(obs[e : e + 1]) for e, r in
-                                                      enumerate(refs)])[:, 1:]  # fmt: skip
-        )
+        ref_ds = np.concatenate([r.delta_s(obs[e : e + 1]) for e, r in enumerate(refs)])
+        np.testing.assert_array_equal(core.delta_s(obs)[:, 1:], ref_ds[:, 1:])
         obs, *_ = task.step(a)
     assert len(np.unique(task.sim.pipeline_index)) > 1 and changed.any()
 
