@@ -153,3 +153,31 @@ def test_training_env_kinds_build_and_step_on_a_bank(kind):
         obs, rew, done, _ = venv.step(a)
         assert np.all(np.isfinite(obs)) and np.all(np.isfinite(rew))
     venv.close()
+
+
+@pytest.mark.parametrize("kind", ["formation_shared", "formation_residual"])
+def test_a_formation_kind_trains_and_evaluates_on_a_bank(kind, tmp_path):
+    """A few hundred PPO steps on a bank, with the evaluation (the analytic baselines, the
+    residual base) on the bank too."""
+    pytest.importorskip("stable_baselines3")
+    import yaml
+
+    from train import train_sb3
+
+    bank = {"pipeline": BANK, "start_arc_length_m": "random"}
+    cfg = {
+        "env": {"kind": kind, "options": {"episode_length_s": 4.0, **bank}},
+        "algo": {
+            "name": "PPO",
+            "hyperparameters": {"n_steps": 32, "batch_size": 64, "n_epochs": 1},
+            "policy_kwargs": {"net_arch": [8]},
+        },
+        "tensorboard": False,
+        "eval": {"episodes": 2, "every_steps": 256, "options": {"episode_length_s": 3.0, **bank}},
+    }
+    path = tmp_path / "bank.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    argv = ["--config", str(path), "--out", str(tmp_path / "out"), "--total-timesteps", "256",
+            "--num-envs", "2", "--no-progress-bar"]  # fmt: skip
+    assert train_sb3.main(argv) == 0
+    assert (tmp_path / "out" / "model.zip").exists()
