@@ -209,10 +209,11 @@ class ILOSCore(AnalyticCore):
             return model.inner_loop(body[:, 0], body[:, 1], body[:, 2], kin[:, 0], kin[:, 1])
         return model.saturate(kin)
 
-    def _for_pipeline(self, options, leader_speed_source) -> ILOSCore:
-        """This core's law on ``options`` (one pipeline of a bank, see AnalyticCore)."""
+    def _for_pipeline(self, options, leader_speed_source, pipeline_index_source=None) -> ILOSCore:
+        """This core's law on ``options`` (some of a bank's pipelines, see AnalyticCore)."""
         return ILOSCore(options, self.layout, self.action_map, self.variant, self.gains,
-                  leader_speed_source=leader_speed_source)  # fmt: skip
+                  leader_speed_source=leader_speed_source,
+                  pipeline_index_source=pipeline_index_source)  # fmt: skip
 
     def _act_one(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
         """``obs (E, K, obs_dim)`` -> normalised actions ``(E, K, act_dim)`` (float64)."""

@@ -279,10 +279,13 @@ class LapierreCore(AnalyticCore):
         d = model.body_derivatives(x, hold)
         return (u * d[:, 1] - v * d[:, 0]) / np.maximum(u * u + v * v, MIN_SPEED_SQ)
 
-    def _for_pipeline(self, options, leader_speed_source) -> LapierreCore:
-        """This core's law on ``options`` (one pipeline of a bank, see AnalyticCore)."""
+    def _for_pipeline(
+        self, options, leader_speed_source, pipeline_index_source=None
+    ) -> LapierreCore:
+        """This core's law on ``options`` (some of a bank's pipelines, see AnalyticCore)."""
         return LapierreCore(options, self.layout, self.action_map, self.variant, self.gains,
-                  leader_speed_source=leader_speed_source)  # fmt: skip
+                  leader_speed_source=leader_speed_source,
+                  pipeline_index_source=pipeline_index_source)  # fmt: skip
 
     def _act_one(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
         """``obs (E, K, obs_dim)`` -> normalised actions ``(E, K, act_dim)`` (float64)."""

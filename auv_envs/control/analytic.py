@@ -182,24 +182,39 @@ class AnalyticCore:
                            "current_gains": current_gains, "k_v": k_v}  # fmt: skip
         #: () -> (E,) each env's pipeline index, or None (one pipeline)
         self.pipeline_index_source = None
-        #: the bank's pipeline specs (a formation on several pipelines), else None
-        self._bank: tuple | None = None
+        specs = cfg.pipeline_specs
+        bank = cfg.n_vehicles > 1 and len(specs) > 1
+        if bank and (pipeline_index_source is None or not callable(pipeline_index_source)):
+            raise ValueError(
+                f"pipeline_index_source: the formation flies a bank of {len(specs)} "
+                "pipelines (pipeline='random', pipelines=[...] or a random_curvature bank "
+                "of count > 1), so the analytic controller needs each env's pipeline "
+                "index: pass pipeline_index_source=a callable returning (num_envs,) "
+                "indices, e.g. auv_envs.control.analytic.pipeline_index_source(task), got "
+                f"{pipeline_index_source!r}"
+            )
+        if bank:
+            self.pipeline_index_source = pipeline_index_source
+        #: the pipelines this core flies (the bank's, in ``SimConfig.pipeline_specs`` order)
+        flown = specs if bank else specs[:1]
+        self.pipelines = [make_pipeline(s, cfg.table_spacing_m) for s in flown]
+        pipeline = self.pipelines[0]
+        #: groups of pipelines of equal v_max (a bank), flown by one per-group core each; None:
+        #: this core flies all its pipelines itself
+        self._groups: list[np.ndarray] | None = None
         self._cores: dict[int, AnalyticCore] = {}
         self._group_speed: np.ndarray | None = None
-        if cfg.n_vehicles > 1 and cfg.pipelines is not None and len(cfg.pipelines) > 1:
-            if pipeline_index_source is None or not callable(pipeline_index_source):
-                raise ValueError(
-                    f"pipeline_index_source: the formation flies a bank of {len(cfg.pipelines)} "
-                    "pipelines (pipeline='random', pipelines=[...] or a random_curvature bank "
-                    "of count > 1), so the analytic controller needs each env's pipeline "
-                    "index: pass pipeline_index_source=a callable returning (num_envs,) "
-                    "indices, e.g. auv_envs.control.analytic.pipeline_index_source(task), got "
-                    f"{pipeline_index_source!r}"
-                )
-            self._bank = tuple(cfg.pipelines)
-            self.pipeline_index_source = pipeline_index_source
-        spec = cfg.pipeline if cfg.pipelines is None else cfg.pipelines[0]
-        pipeline = make_pipeline(spec, cfg.table_spacing_m)
+        self._group_pipe: np.ndarray | None = None
+        if bank and path_gains is None:
+            v_max = [mission_speed_limit(options, table) for table in self.pipelines]
+            values = list(dict.fromkeys(v_max))
+            if len(values) > 1:
+                of = np.array([values.index(v) for v in v_max], dtype=np.intp)
+                self._groups = [np.flatnonzero(of == g) for g in range(len(values))]
+                self._group_of = of
+                self._local = np.zeros(len(v_max), dtype=np.intp)
+                for members in self._groups:
+                    self._local[members] = np.arange(members.shape[0])
         self.d = np.asarray(cfg.lateral_offsets_m, dtype=float)
         self.l0 = np.asarray(cfg.along_track_offsets_m, dtype=float)
         self.leader_speed = cfg.leader_speed_mps
@@ -212,7 +227,7 @@ class AnalyticCore:
 
         def controller(law: str) -> FleetController:
             return FleetController(
-                pipeline,
+                self.pipelines if len(self.pipelines) > 1 else pipeline,
                 self.d,
                 self.l0,
                 cfg.leader_speed_mps,
@@ -230,6 +245,7 @@ class AnalyticCore:
         # each vehicle's lane (tangent angles only, for sigma_n(s)); same tables as the simulator
         self._lanes = PathBank([offset_table(pipeline, float(d)) for d in self.d])
         self._psi0 = float(pipeline.psi[0])
+        self._lane_banks: dict[int, tuple[PathBank, float]] = {0: (self._lanes, self._psi0)}
         ix, sc = layout.index, layout.scale
         self._cols = [ix[n] for n in ("s_e", "y_e", "psi_e", "u", "v", "r", "curvature", "s")]
         self._scales = sc[self._cols]
@@ -282,7 +298,7 @@ class AnalyticCore:
         along-path map ``g_n`` (as ``Simulator.sigma_of``). On a bank, ``pipeline`` gives each
         row's pipeline index (default: the rows are env-major, ``E * K`` of them, each env's
         from ``pipeline_index_source``)."""
-        if self._bank is None:
+        if len(self.pipelines) == 1:
             psi = self._lanes.psi_at(who, s)
             return s + self.d[who] * (psi - self._psi0)
         s, who = np.asarray(s, dtype=float), np.asarray(who, dtype=np.intp)
@@ -296,25 +312,33 @@ class AnalyticCore:
             pipeline = np.repeat(env_pipe, s.shape[0] // env_pipe.shape[0])
         pipeline = np.asarray(pipeline, dtype=np.intp)
         out = np.empty(s.shape)
+        if self._groups is not None:
+            group = self._group_of[pipeline]
+            for g in np.unique(group):
+                m = group == g
+                core = self._core_of(int(g))
+                out[m] = core.own_sigma(s[m], who[m], self._local[pipeline[m]])
+            return out
         for p in np.unique(pipeline):
             m = pipeline == p
-            out[m] = self._core_of(int(p)).own_sigma(s[m], who[m])
+            lanes, psi0 = self._lanes_of(int(p))
+            out[m] = s[m] + self.d[who[m]] * (lanes.psi_at(who[m], s[m]) - psi0)
         return out
 
     # ------------------------------------------------------------------ bank of pipelines
     @property
     def n_pipelines(self) -> int:
         """Number of pipelines this core flies (1 unless a formation on a bank)."""
-        return 1 if self._bank is None else len(self._bank)
+        return len(self.pipelines)
 
     def pipeline_indices(self, num_envs: int | None = None) -> np.ndarray:
         """Each env's pipeline index now ``(E,)`` from ``pipeline_index_source`` (zeros of
         ``num_envs`` with one pipeline), checked: integers in ``[0, n_pipelines)``, ``E ==
         num_envs`` when given."""
-        if self._bank is None:
+        n = len(self.pipelines)
+        if n == 1:
             return np.zeros(1 if num_envs is None else num_envs, dtype=np.intp)
         raw = np.asarray(self.pipeline_index_source())
-        n = len(self._bank)
         ok = raw.ndim == 1 and (num_envs is None or raw.shape[0] == num_envs)
         if ok and raw.size and not np.issubdtype(raw.dtype, np.integer):
             ok = bool(np.all(raw == np.floor(raw)))
@@ -327,25 +351,47 @@ class AnalyticCore:
             )
         return idx
 
-    def _core_of(self, p: int) -> AnalyticCore:
-        """The core built on pipeline ``p`` of the bank alone (built on first use)."""
-        core = self._cores.get(p)
+    def _lanes_of(self, p: int) -> tuple[PathBank, float]:
+        """Pipeline ``p``'s lane tables (the vehicles' offsets) and its ``psi_F1(0)`` (rad),
+        built on first use."""
+        lanes = self._lane_banks.get(p)
+        if lanes is None:
+            table = self.pipelines[p]
+            lanes = (PathBank([offset_table(table, float(d)) for d in self.d]), float(table.psi[0]))
+            self._lane_banks[p] = lanes
+        return lanes
+
+    def _core_of(self, g: int) -> AnalyticCore:
+        """The core of the bank's pipelines of group ``g`` (one ``v_max``), built on first use."""
+        core = self._cores.get(g)
         if core is None:
-            sim = self.options.sim.replace(pipeline=self._bank[p], pipelines=None)
+            tables = [self.pipelines[p] for p in self._groups[g]]
+            if len(tables) == 1:
+                sim = self.options.sim.replace(pipeline=tables[0], pipelines=None)
+            else:
+                sim = self.options.sim.replace(pipeline=tables[0], pipelines=tuple(tables))
             source = None
             if self.leader_speed_source is not None:
                 source = self._group_leader_speed
-            core = self._for_pipeline(dataclasses.replace(self.options, sim=sim), source)
-            self._cores[p] = core
+            core = self._for_pipeline(
+                dataclasses.replace(self.options, sim=sim), source, self._group_pipeline
+            )
+            self._cores[g] = core
         return core
 
     def _group_leader_speed(self) -> np.ndarray:
-        """The leader's mission speed now of the envs a per-pipeline core is acting for."""
+        """The leader's mission speed now of the envs a per-group core is acting for."""
         return self._group_speed
 
-    def _for_pipeline(self, options, leader_speed_source) -> AnalyticCore:
-        """A core of this kind with this core's arguments on ``options`` (one pipeline);
-        subclasses with their own arguments override it."""
+    def _group_pipeline(self) -> np.ndarray:
+        """The pipeline indices (in their group) of the envs a per-group core is acting for."""
+        return self._group_pipe
+
+    def _for_pipeline(
+        self, options, leader_speed_source, pipeline_index_source=None
+    ) -> AnalyticCore:
+        """A core of this kind with this core's arguments on ``options`` (some of the bank's
+        pipelines); subclasses with their own arguments override it."""
         if (
             type(self)._for_pipeline is AnalyticCore._for_pipeline
             and type(self) is not AnalyticCore
@@ -355,11 +401,12 @@ class AnalyticCore:
             )
         return AnalyticCore(
             options, self.layout, self.action_map, self.variant,
-            leader_speed_source=leader_speed_source, **self._laws_args,
+            leader_speed_source=leader_speed_source, pipeline_index_source=pipeline_index_source,
+            **self._laws_args,
         )  # fmt: skip
 
-    def _on_bank(self, method: str, obs: np.ndarray, agents: np.ndarray | None) -> np.ndarray:
-        """``method`` of each env's per-pipeline core on that env's rows, the per-env states
+    def _on_groups(self, method: str, obs: np.ndarray, agents: np.ndarray | None) -> np.ndarray:
+        """``method`` of each env's per-group core on that env's rows, the per-env states
         handed in and taken back (module docstring)."""
         obs = np.asarray(obs, dtype=np.float64)
         if obs.ndim != 3:
@@ -368,6 +415,7 @@ class AnalyticCore:
             )
         E = obs.shape[0]
         pipe = self.pipeline_indices(E)
+        group = self._group_of[pipe]
         for name in self._state_names:
             held = getattr(self, name)
             if held is not None and held.shape[0] != E:
@@ -379,9 +427,10 @@ class AnalyticCore:
         if self.leader_speed_source is not None:
             speed = np.asarray(self.leader_speed_source(), dtype=float)
         out = None
-        for p in np.unique(pipe):
-            rows = np.flatnonzero(pipe == p)
-            core = self._core_of(int(p))
+        for g in np.unique(group):
+            rows = np.flatnonzero(group == g)
+            core = self._core_of(int(g))
+            self._group_pipe = self._local[pipe[rows]]
             if speed is not None:
                 self._group_speed = speed[rows]
             for name in self._state_names:
@@ -415,6 +464,8 @@ class AnalyticCore:
         s_e, y_e, psi_e, u, v, r, curv, s = phys.T
         v_t, beta = speed_and_sideslip(u, v)
         who = np.tile(agents, E)
+        # each row's pipeline (a bank; rows are env-major), None with one pipeline
+        pipe = np.repeat(self.pipeline_indices(E), K) if len(self.pipelines) > 1 else None
         fallback = np.zeros(E * K, dtype=bool)
         leading = who == 0
         if self._msg is not None:
@@ -422,7 +473,7 @@ class AnalyticCore:
             leading = lead == who
             stale = age >= AGE_BOUND * AGE_SCALE  # age clipped: unknown beyond 64 s
             fallback = (heard_nothing | stale | leading) & (who != 0)
-            slot = self.own_sigma(s, who) + self.l0[who]  # Delta s = 0 by construction
+            slot = self.own_sigma(s, who, pipe) + self.l0[who]  # Delta s = 0 by construction
             # s_1 the controller expects: the leading vehicle's generalised along-path length
             # predicted to now, shifted by its own l0 so that g_n(s_1 - l0_n) is n's slot
             heard = value + self.leader_speed * age + self.l0[lead]
@@ -444,6 +495,7 @@ class AnalyticCore:
             leader_s,
             np.repeat(np.stack([u, v, r], -1)[:, None, :], V, axis=1),
         )
+        inp.pipeline = pipe
         if self.leader_speed_source is not None:
             inp.leader_speed_now = np.repeat(np.asarray(self.leader_speed_source(), float), K)
         if self.current_gains is not None:
@@ -481,8 +533,8 @@ class AnalyticCore:
     def delta_s(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
         """The coordination error Delta s (m) each vehicle's controller works with, ``(E, K)``,
         reconstructed from ``obs (E, K, obs_dim)`` as in :meth:`act` (0 for the leader)."""
-        if self._bank is not None:
-            return self._on_bank("delta_s", obs, agents)
+        if self._groups is not None:
+            return self._on_groups("delta_s", obs, agents)
         inp, who, fallback, _ = self._inputs(obs, agents)
         ctl = self.controller
         s_dot = ctl.path_gains.k1 * inp.s_e + inp.v_t * np.cos(inp.psi_e)
@@ -493,8 +545,8 @@ class AnalyticCore:
         """``obs (E, K, obs_dim)`` of the vehicles ``agents`` (K indices; all when None) ->
         normalised actions ``(E, K, act_dim)`` (float64); on a bank each env by the core of
         its pipeline."""
-        if self._bank is not None:
-            return self._on_bank("_act_one", obs, agents)
+        if self._groups is not None:
+            return self._on_groups("_act_one", obs, agents)
         return self._act_one(obs, agents)
 
     def _act_one(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
@@ -505,6 +557,8 @@ class AnalyticCore:
         cmd, _, rate = self.controller.commands_and_estimate_rate(inp)  # (E*K, V, C)
         if self.fallback is not self.controller and fallback.any():
             sub = FleetInputs(*(getattr(inp, f)[fallback] for f in _INPUT_FIELDS))
+            if inp.pipeline is not None:
+                sub.pipeline = inp.pipeline[fallback]
             if rate is not None:
                 sub.path_angle = inp.path_angle[fallback]
                 sub.current_estimate = inp.current_estimate[fallback]
@@ -523,7 +577,8 @@ class AnalyticCore:
         if am.gate_index is not None:  # the leading vehicle broadcasts, the others listen
             out[:, am.gate_index] = np.where(leading, 1.0, -1.0)
         if am.message_index is not None:  # learned mode: its generalised along-path length
-            sigma = self.own_sigma(x[:, self._s_col] * self._msg_scale, who) / self._msg_scale
+            sigma = self.own_sigma(x[:, self._s_col] * self._msg_scale, who, inp.pipeline)
+            sigma = sigma / self._msg_scale
             out[:, am.message_index] = np.where(leading, sigma, 0.0)
         return out.reshape(E, K, am.dim)
 

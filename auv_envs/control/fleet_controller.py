@@ -46,13 +46,18 @@ class FleetInputs:
     #: (num_envs,) the leader's mission speed now (m/s; None: the constant ``leader_speed``):
     #: the leader's column flies it, the followers' laws keep the nominal speed
     leader_speed_now: np.ndarray | None = None
+    #: (num_envs,) each row's pipeline, an index into the controller's ``leader_paths`` (a
+    #: bank of pipelines; None: its one path)
+    pipeline: np.ndarray | None = None
 
 
 class FleetController:
     """Leader: path following at ``leader_speed``; followers: path following + speed adaptation.
 
     Args:
-        leader_path: the leader's path (the pipeline) used for the exact along-path map.
+        leader_path: the leader's path (the pipeline) used for the exact along-path map; or a
+            list of them (a bank of pipelines), row ``b`` of the inputs on
+            ``leader_path[inp.pipeline[b]]``.
         lateral_offsets_m, along_track_offsets_m: (n_vehicles,) formation geometry; entry 0 is
             the leader.
         leader_speed_mps: v_1^d.
@@ -86,7 +91,14 @@ class FleetController:
         current_aware: CurrentAwareGains | None = None,
         control_period_s: float | None = None,
     ):
-        self.leader_path = leader_path
+        paths = (leader_path,) if isinstance(leader_path, PathTable) else tuple(leader_path)
+        if not paths or not all(isinstance(p, PathTable) for p in paths):
+            raise TypeError(
+                f"leader_path must be a PathTable or a list of them, got {leader_path!r}"
+            )
+        #: the pipelines the rows may be on (``inp.pipeline`` indexes them)
+        self.leader_paths = paths
+        self.leader_path = paths[0]
         self.control_period_s = control_period_s
         self.d = np.asarray(lateral_offsets_m, dtype=float)
         self.l0 = np.asarray(along_track_offsets_m, dtype=float)
@@ -106,7 +118,16 @@ class FleetController:
         leader path's curvature at its slot (1/m); both 0 in the leader's column."""
         E, V = inp.s.shape
         delta_s, c1 = np.zeros((E, V)), np.zeros((E, V))
-        if V > 1:
+        if V > 1 and len(self.leader_paths) > 1:
+            if inp.pipeline is None:
+                raise ValueError("FleetInputs.pipeline is needed: the controller flies a bank")
+            for p in np.unique(inp.pipeline):
+                m = inp.pipeline == p
+                delta_s[m, 1:], c1[m, 1:] = coordination_error(
+                    self.leader_paths[p], inp.leader_s[m, None], inp.s[m, 1:], self.d[1:],
+                    self.l0[1:],
+                )  # fmt: skip
+        elif V > 1:
             delta_s[:, 1:], c1[:, 1:] = coordination_error(
                 self.leader_path, inp.leader_s[:, None], inp.s[:, 1:], self.d[1:], self.l0[1:]
             )
