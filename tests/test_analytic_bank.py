@@ -33,18 +33,23 @@ CORES = {
 }
 
 
+@pytest.mark.parametrize("speed", [1.0, 1.3])
 @pytest.mark.parametrize("law", list(CORES))
-def test_each_env_flies_the_core_of_its_own_pipeline_bit_for_bit(law):
+def test_each_env_flies_the_core_of_its_own_pipeline_bit_for_bit(law, speed):
     """Five envs on a bank of three: every env's actions (and the stateful laws' states) are
-    those of a core built on its pipeline alone, across resets that change its pipeline."""
+    those of a core built on its pipeline alone, across resets that change its pipeline. At
+    1 m/s every pipeline's v_max is the paper's 1.5 m/s (one core flies them all); at 1.3 m/s
+    it follows each pipeline's tightest bend (a core per v_max)."""
     E = 5
     opts = FormationOptions.from_kwargs(
-        pipeline=BANK, start_arc_length_m="random", current={"speed_mps": 0.1, "direction_rad": 1.0}
-    )
+        pipeline=BANK, start_arc_length_m="random", leader_speed_mps=speed,
+        current={"speed_mps": 0.1, "direction_rad": 1.0},
+    )  # fmt: skip
     task = FormationTask(opts, E)
     make = CORES[law]
     core = make(opts, task, pipeline_index_source=pipeline_index_source(task))
     assert core.n_pipelines == 3
+    assert (core._groups is None) == (speed == 1.0)
     obs, _ = task.reset(seeds=np.arange(E))
     refs = [make(_on_pipeline(opts, task.sim.pipelines[p]), task) for p in task.sim.pipeline_index]
     first = task.sim.pipeline_index.copy()

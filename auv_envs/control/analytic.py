@@ -245,7 +245,11 @@ class AnalyticCore:
         # each vehicle's lane (tangent angles only, for sigma_n(s)); same tables as the simulator
         self._lanes = PathBank([offset_table(pipeline, float(d)) for d in self.d])
         self._psi0 = float(pipeline.psi[0])
-        self._lane_banks: dict[int, tuple[PathBank, float]] = {0: (self._lanes, self._psi0)}
+        if len(self.pipelines) > 1 and self._groups is None:
+            # every pipeline's lanes, lane p * n_vehicles + n (same tables as the simulator)
+            lanes = [offset_table(table, float(d)) for table in self.pipelines for d in self.d]
+            self._bank_lanes = PathBank(lanes)
+            self._bank_psi0 = np.array([float(table.psi[0]) for table in self.pipelines])
         ix, sc = layout.index, layout.scale
         self._cols = [ix[n] for n in ("s_e", "y_e", "psi_e", "u", "v", "r", "curvature", "s")]
         self._scales = sc[self._cols]
@@ -319,11 +323,8 @@ class AnalyticCore:
                 core = self._core_of(int(g))
                 out[m] = core.own_sigma(s[m], who[m], self._local[pipeline[m]])
             return out
-        for p in np.unique(pipeline):
-            m = pipeline == p
-            lanes, psi0 = self._lanes_of(int(p))
-            out[m] = s[m] + self.d[who[m]] * (lanes.psi_at(who[m], s[m]) - psi0)
-        return out
+        psi = self._bank_lanes.psi_at(pipeline * self.n_vehicles + who, s)
+        return s + self.d[who] * (psi - self._bank_psi0[pipeline])
 
     # ------------------------------------------------------------------ bank of pipelines
     @property
@@ -350,16 +351,6 @@ class AnalyticCore:
                 f"[0, {n}), got {raw!r}"
             )
         return idx
-
-    def _lanes_of(self, p: int) -> tuple[PathBank, float]:
-        """Pipeline ``p``'s lane tables (the vehicles' offsets) and its ``psi_F1(0)`` (rad),
-        built on first use."""
-        lanes = self._lane_banks.get(p)
-        if lanes is None:
-            table = self.pipelines[p]
-            lanes = (PathBank([offset_table(table, float(d)) for d in self.d]), float(table.psi[0]))
-            self._lane_banks[p] = lanes
-        return lanes
 
     def _core_of(self, g: int) -> AnalyticCore:
         """The core of the bank's pipelines of group ``g`` (one ``v_max``), built on first use."""

@@ -22,7 +22,7 @@ from auv_envs.control.path_following import (
     yaw_rate_command,
 )
 from auv_envs.control.sampled import step_average
-from auv_envs.core.geometry import PathTable
+from auv_envs.core.geometry import PathBank, PathTable
 from auv_envs.core.vehicles import DynamicModel, VehicleModel
 
 
@@ -99,6 +99,9 @@ class FleetController:
         #: the pipelines the rows may be on (``inp.pipeline`` indexes them)
         self.leader_paths = paths
         self.leader_path = paths[0]
+        if len(paths) > 1:  # batched look-ups, the tables' own arithmetic (bit for bit)
+            self._leader_bank = PathBank(list(paths))
+            self._psi0 = np.array([float(p.psi[0]) for p in paths])
         self.control_period_s = control_period_s
         self.d = np.asarray(lateral_offsets_m, dtype=float)
         self.l0 = np.asarray(along_track_offsets_m, dtype=float)
@@ -121,12 +124,12 @@ class FleetController:
         if V > 1 and len(self.leader_paths) > 1:
             if inp.pipeline is None:
                 raise ValueError("FleetInputs.pipeline is needed: the controller flies a bank")
-            for p in np.unique(inp.pipeline):
-                m = inp.pipeline == p
-                delta_s[m, 1:], c1[m, 1:] = coordination_error(
-                    self.leader_paths[p], inp.leader_s[m, None], inp.s[m, 1:], self.d[1:],
-                    self.l0[1:],
-                )  # fmt: skip
+            # coordination_error on each row's pipeline (the same arithmetic, batched)
+            pipe = np.asarray(inp.pipeline, dtype=np.intp)[:, None]
+            sigma = np.asarray(inp.leader_s[:, None] - self.l0[1:], dtype=float)
+            pt = self._leader_bank.lookup(np.broadcast_to(pipe, sigma.shape), sigma)
+            target = sigma - self.d[1:] * (pt.psi - self._psi0[pipe])
+            delta_s[:, 1:], c1[:, 1:] = target - inp.s[:, 1:], pt.curvature
         elif V > 1:
             delta_s[:, 1:], c1[:, 1:] = coordination_error(
                 self.leader_path, inp.leader_s[:, None], inp.s[:, 1:], self.d[1:], self.l0[1:]
