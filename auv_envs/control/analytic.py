@@ -52,12 +52,15 @@ of ``count > 1``): every env flies its own pipeline of the bank for the episode.
 map is known to the vehicles: the core reads each env's pipeline index (its position in the
 bank, ``SimConfig.pipeline_specs``) from the task through ``pipeline_index_source``
 (:func:`pipeline_index_source`), as it reads the mission speed through
-``leader_speed_source``, and flies each env with the laws built on that env's pipeline alone
-(its own :class:`FleetController`, lane tables and ``v_max``, :func:`mission_speed_limit` of that
+``leader_speed_source``, and flies each env with the laws of that env's pipeline alone (its
+lanes, the leader's path of the along-path map, ``v_max`` = :func:`mission_speed_limit` of that
 pipeline): an env's actions are those of an ``AnalyticCore`` built on its pipeline, bit for bit.
-The per-pipeline laws are built when a pipeline is first flown; the stateful laws' estimates
-stay per env in this core. One vehicle flies any bank without the index (nothing of its law
-depends on the pipeline).
+The pipelines' tables are looked up row by row in one batch (:class:`PathBank`, the tables' own
+arithmetic; ``FleetInputs.pipeline`` gives each row's pipeline to :class:`FleetController`);
+where the pipelines' ``v_max`` differ (a mission faster than the paper's, whose outer follower
+on a tight bend needs more), the envs are flown by one such core per ``v_max`` (built on first
+use), the stateful laws' estimates staying per env in this core. One vehicle flies any bank
+without the index (nothing of its law depends on the pipeline).
 
 Actions are float64 (the action spaces are float32 Boxes; the envs accept both), so the
 reconstruction loses no precision.
@@ -144,7 +147,7 @@ class AnalyticCore:
     """
 
     #: the per-env states of the stateful laws (``(E, ...)`` arrays or None), kept by a
-    #: bank's core and handed to its per-pipeline cores row by row
+    #: bank's core and handed to its per-v_max cores row by row
     _state_names: tuple[str, ...] = ("current_estimate",)
 
     def __init__(
