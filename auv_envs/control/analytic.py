@@ -47,6 +47,21 @@ continuous broadcast, thinned by ``broadcast_period_s``), the others keep theirs
 ``"learned"`` message mode it sends its generalised along-path length / arc_scale_m (for the
 leader, its own s), which the followers decode as s_1.
 
+A bank of pipelines (``pipeline="random"``, ``pipelines=[...]`` or a ``random_curvature`` bank
+of ``count > 1``): every env flies its own pipeline of the bank for the episode. The mission's
+map is known to the vehicles: the core reads each env's pipeline index (its position in the
+bank, ``SimConfig.pipeline_specs``) from the task through ``pipeline_index_source``
+(:func:`pipeline_index_source`), as it reads the mission speed through
+``leader_speed_source``, and flies each env with the laws of that env's pipeline alone (its
+lanes, the leader's path of the along-path map, ``v_max`` = :func:`mission_speed_limit` of that
+pipeline): an env's actions are those of an ``AnalyticCore`` built on its pipeline, bit for bit.
+The pipelines' tables are looked up row by row in one batch (:class:`PathBank`, the tables' own
+arithmetic; ``FleetInputs.pipeline`` gives each row's pipeline to :class:`FleetController`);
+where the pipelines' ``v_max`` differ (a mission faster than the paper's, whose outer follower
+on a tight bend needs more), the envs are flown by one such core per ``v_max`` (built on first
+use), the stateful laws' estimates staying per env in this core. One vehicle flies any bank
+without the index (nothing of its law depends on the pipeline).
+
 Actions are float64 (the action spaces are float32 Boxes; the envs accept both), so the
 reconstruction loses no precision.
 
@@ -69,6 +84,7 @@ bit-identical to the law without this option.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -89,7 +105,7 @@ from auv_envs.core.mission import controller_speed_limit, peak_mission_speed
 from auv_envs.core.pipelines import make_pipeline
 from auv_envs.core.vehicles import make_model
 
-__all__ = ["AnalyticCore", "mission_speed_limit", "mission_speed_source"]
+__all__ = ["AnalyticCore", "mission_speed_limit", "mission_speed_source", "pipeline_index_source"]
 
 
 def mission_speed_limit(options, pipeline: PathTable) -> float:
@@ -124,7 +140,15 @@ class AnalyticCore:
             a given ``k1`` must equal it).
         k_v: the followers' speed-adaptation gain (m/s, default
             :attr:`CoordinationGains.k_v`, the paper's 3.0).
+        pipeline_index_source: a callable returning each env's pipeline index now ``(E,)``
+            (integers in ``[0, number of pipelines)``, e.g. ``lambda: task.sim.pipeline_index``,
+            :func:`pipeline_index_source`): needed by a formation on a bank of pipelines
+            (module docstring), ignored with one pipeline or one vehicle.
     """
+
+    #: the per-env states of the stateful laws (``(E, ...)`` arrays or None), kept by a
+    #: bank's core and handed to its per-v_max cores row by row
+    _state_names: tuple[str, ...] = ("current_estimate",)
 
     def __init__(
         self,
@@ -137,6 +161,7 @@ class AnalyticCore:
         current_gains: CurrentAwareGains | None = None,
         leader_speed_source: Callable[[], np.ndarray] | None = None,
         k_v: float | None = None,
+        pipeline_index_source: Callable[[], np.ndarray] | None = None,
     ):
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
@@ -155,13 +180,44 @@ class AnalyticCore:
         self.current_estimate: np.ndarray | None = None
         self.layout, self.action_map = layout, action_map
         self.n_vehicles = cfg.n_vehicles
-        if cfg.n_vehicles > 1 and cfg.pipelines is not None:
+        self.options = options
+        self._laws_args = {"path_gains": path_gains, "path_variant": path_variant,
+                           "current_gains": current_gains, "k_v": k_v}  # fmt: skip
+        #: () -> (E,) each env's pipeline index, or None (one pipeline)
+        self.pipeline_index_source = None
+        specs = cfg.pipeline_specs
+        bank = cfg.n_vehicles > 1 and len(specs) > 1
+        if bank and (pipeline_index_source is None or not callable(pipeline_index_source)):
             raise ValueError(
-                "AnalyticPolicy needs the mission's pipeline: the formation must "
-                "use a single pipeline (not pipeline='random' / pipelines=[...])"
+                f"pipeline_index_source: the formation flies a bank of {len(specs)} "
+                "pipelines (pipeline='random', pipelines=[...] or a random_curvature bank "
+                "of count > 1), so the analytic controller needs each env's pipeline "
+                "index: pass pipeline_index_source=a callable returning (num_envs,) "
+                "indices, e.g. auv_envs.control.analytic.pipeline_index_source(task), got "
+                f"{pipeline_index_source!r}"
             )
-        spec = cfg.pipeline if cfg.pipelines is None else cfg.pipelines[0]
-        pipeline = make_pipeline(spec, cfg.table_spacing_m)
+        if bank:
+            self.pipeline_index_source = pipeline_index_source
+        #: the pipelines this core flies (the bank's, in ``SimConfig.pipeline_specs`` order)
+        flown = specs if bank else specs[:1]
+        self.pipelines = [make_pipeline(s, cfg.table_spacing_m) for s in flown]
+        pipeline = self.pipelines[0]
+        #: groups of pipelines of equal v_max (a bank), flown by one per-group core each; None:
+        #: this core flies all its pipelines itself
+        self._groups: list[np.ndarray] | None = None
+        self._cores: dict[int, AnalyticCore] = {}
+        self._group_speed: np.ndarray | None = None
+        self._group_pipe: np.ndarray | None = None
+        if bank and path_gains is None:
+            v_max = [mission_speed_limit(options, table) for table in self.pipelines]
+            values = list(dict.fromkeys(v_max))
+            if len(values) > 1:
+                of = np.array([values.index(v) for v in v_max], dtype=np.intp)
+                self._groups = [np.flatnonzero(of == g) for g in range(len(values))]
+                self._group_of = of
+                self._local = np.zeros(len(v_max), dtype=np.intp)
+                for members in self._groups:
+                    self._local[members] = np.arange(members.shape[0])
         self.d = np.asarray(cfg.lateral_offsets_m, dtype=float)
         self.l0 = np.asarray(cfg.along_track_offsets_m, dtype=float)
         self.leader_speed = cfg.leader_speed_mps
@@ -174,7 +230,7 @@ class AnalyticCore:
 
         def controller(law: str) -> FleetController:
             return FleetController(
-                pipeline,
+                self.pipelines if len(self.pipelines) > 1 else pipeline,
                 self.d,
                 self.l0,
                 cfg.leader_speed_mps,
@@ -192,6 +248,11 @@ class AnalyticCore:
         # each vehicle's lane (tangent angles only, for sigma_n(s)); same tables as the simulator
         self._lanes = PathBank([offset_table(pipeline, float(d)) for d in self.d])
         self._psi0 = float(pipeline.psi[0])
+        if len(self.pipelines) > 1 and self._groups is None:
+            # every pipeline's lanes, lane p * n_vehicles + n (same tables as the simulator)
+            lanes = [offset_table(table, float(d)) for table in self.pipelines for d in self.d]
+            self._bank_lanes = PathBank(lanes)
+            self._bank_psi0 = np.array([float(table.psi[0]) for table in self.pipelines])
         ix, sc = layout.index, layout.scale
         self._cols = [ix[n] for n in ("s_e", "y_e", "psi_e", "u", "v", "r", "curvature", "s")]
         self._scales = sc[self._cols]
@@ -236,12 +297,151 @@ class AnalyticCore:
         own = self.current_estimate[np.repeat(np.arange(E), K), who]  # (E*K, 2)
         return np.repeat(own[:, None, :], V, axis=1)
 
-    def own_sigma(self, s: np.ndarray, who: np.ndarray) -> np.ndarray:
+    def own_sigma(
+        self, s: np.ndarray, who: np.ndarray, pipeline: np.ndarray | None = None
+    ) -> np.ndarray:
         """Pipeline arc length (m) of vehicles ``who`` whose virtual targets are at lane arc
         lengths ``s`` (m): ``sigma_n = s + d_n (psi_Fn(s) - psi_F1(0))``, the inverse of the
-        along-path map ``g_n`` (as ``Simulator.sigma_of``)."""
-        psi = self._lanes.psi_at(who, s)
-        return s + self.d[who] * (psi - self._psi0)
+        along-path map ``g_n`` (as ``Simulator.sigma_of``). On a bank, ``pipeline`` gives each
+        row's pipeline index (default: the rows are env-major, ``E * K`` of them, each env's
+        from ``pipeline_index_source``)."""
+        if len(self.pipelines) == 1:
+            psi = self._lanes.psi_at(who, s)
+            return s + self.d[who] * (psi - self._psi0)
+        s, who = np.asarray(s, dtype=float), np.asarray(who, dtype=np.intp)
+        if pipeline is None:
+            env_pipe = self.pipeline_indices()
+            if s.shape[0] % env_pipe.shape[0]:
+                raise ValueError(
+                    f"own_sigma: {s.shape[0]} rows are not env-major rows of "
+                    f"{env_pipe.shape[0]} env(s); pass pipeline= (one index per row)"
+                )
+            pipeline = np.repeat(env_pipe, s.shape[0] // env_pipe.shape[0])
+        pipeline = np.asarray(pipeline, dtype=np.intp)
+        out = np.empty(s.shape)
+        if self._groups is not None:
+            group = self._group_of[pipeline]
+            for g in np.unique(group):
+                m = group == g
+                core = self._core_of(int(g))
+                out[m] = core.own_sigma(s[m], who[m], self._local[pipeline[m]])
+            return out
+        psi = self._bank_lanes.psi_at(pipeline * self.n_vehicles + who, s)
+        return s + self.d[who] * (psi - self._bank_psi0[pipeline])
+
+    # ------------------------------------------------------------------ bank of pipelines
+    @property
+    def n_pipelines(self) -> int:
+        """Number of pipelines this core flies (1 unless a formation on a bank)."""
+        return len(self.pipelines)
+
+    def pipeline_indices(self, num_envs: int | None = None) -> np.ndarray:
+        """Each env's pipeline index now ``(E,)`` from ``pipeline_index_source`` (zeros of
+        ``num_envs`` with one pipeline), checked: integers in ``[0, n_pipelines)``, ``E ==
+        num_envs`` when given."""
+        n = len(self.pipelines)
+        if n == 1:
+            return np.zeros(1 if num_envs is None else num_envs, dtype=np.intp)
+        raw = np.asarray(self.pipeline_index_source())
+        ok = raw.ndim == 1 and (num_envs is None or raw.shape[0] == num_envs)
+        if ok and raw.size and not np.issubdtype(raw.dtype, np.integer):
+            ok = bool(np.all(raw == np.floor(raw)))
+        idx = raw.astype(np.intp) if ok else raw
+        if not ok or (idx.size and (idx.min() < 0 or idx.max() >= n)):
+            want = "(num_envs,)" if num_envs is None else f"({num_envs},)"
+            raise ValueError(
+                f"pipeline_index_source must return {want} integer pipeline indices in "
+                f"[0, {n}), got {raw!r}"
+            )
+        return idx
+
+    def _core_of(self, g: int) -> AnalyticCore:
+        """The core of the bank's pipelines of group ``g`` (one ``v_max``), built on first use."""
+        core = self._cores.get(g)
+        if core is None:
+            tables = [self.pipelines[p] for p in self._groups[g]]
+            if len(tables) == 1:
+                sim = self.options.sim.replace(pipeline=tables[0], pipelines=None)
+            else:
+                sim = self.options.sim.replace(pipeline=tables[0], pipelines=tuple(tables))
+            source = None
+            if self.leader_speed_source is not None:
+                source = self._group_leader_speed
+            core = self._for_pipeline(
+                dataclasses.replace(self.options, sim=sim), source, self._group_pipeline
+            )
+            self._cores[g] = core
+        return core
+
+    def _group_leader_speed(self) -> np.ndarray:
+        """The leader's mission speed now of the envs a per-group core is acting for."""
+        return self._group_speed
+
+    def _group_pipeline(self) -> np.ndarray:
+        """The pipeline indices (in their group) of the envs a per-group core is acting for."""
+        return self._group_pipe
+
+    def _for_pipeline(
+        self, options, leader_speed_source, pipeline_index_source=None
+    ) -> AnalyticCore:
+        """A core of this kind with this core's arguments on ``options`` (some of the bank's
+        pipelines); subclasses with their own arguments override it."""
+        if (
+            type(self)._for_pipeline is AnalyticCore._for_pipeline
+            and type(self) is not AnalyticCore
+        ):
+            raise NotImplementedError(
+                f"{type(self).__name__} must define _for_pipeline to fly a bank of pipelines"
+            )
+        return AnalyticCore(
+            options, self.layout, self.action_map, self.variant,
+            leader_speed_source=leader_speed_source, pipeline_index_source=pipeline_index_source,
+            **self._laws_args,
+        )  # fmt: skip
+
+    def _on_groups(self, method: str, obs: np.ndarray, agents: np.ndarray | None) -> np.ndarray:
+        """``method`` of each env's per-group core on that env's rows, the per-env states
+        handed in and taken back (module docstring)."""
+        obs = np.asarray(obs, dtype=np.float64)
+        if obs.ndim != 3:
+            raise ValueError(
+                f"obs must be (num_envs, n_agents, {self.layout.dim}), got {obs.shape}"
+            )
+        E = obs.shape[0]
+        pipe = self.pipeline_indices(E)
+        group = self._group_of[pipe]
+        for name in self._state_names:
+            held = getattr(self, name)
+            if held is not None and held.shape[0] != E:
+                raise ValueError(
+                    f"the {type(self).__name__} holds {name} for {held.shape[0]} env(s) but "
+                    f"got observations of {E}; call reset() before changing the batch"
+                )
+        speed = None
+        if self.leader_speed_source is not None:
+            speed = np.asarray(self.leader_speed_source(), dtype=float)
+        out = None
+        for g in np.unique(group):
+            rows = np.flatnonzero(group == g)
+            core = self._core_of(int(g))
+            self._group_pipe = self._local[pipe[rows]]
+            if speed is not None:
+                self._group_speed = speed[rows]
+            for name in self._state_names:
+                held = getattr(self, name)
+                setattr(core, name, None if held is None else held[rows])
+            res = getattr(core, method)(obs[rows], agents)
+            for name in self._state_names:
+                part = getattr(core, name)
+                if part is None:
+                    continue
+                if getattr(self, name) is None:
+                    setattr(self, name, np.zeros((E,) + part.shape[1:], dtype=part.dtype))
+                getattr(self, name)[rows] = part
+            if out is None:
+                out = np.empty((E,) + res.shape[1:], dtype=res.dtype)
+            out[rows] = res
+        return out
 
     def _inputs(self, obs: np.ndarray, agents: np.ndarray | None):
         """``(FleetInputs with E*K batch rows, who (E*K,), fallback rows (E*K,) bool)``."""
@@ -258,6 +458,8 @@ class AnalyticCore:
         s_e, y_e, psi_e, u, v, r, curv, s = phys.T
         v_t, beta = speed_and_sideslip(u, v)
         who = np.tile(agents, E)
+        # each row's pipeline (a bank; rows are env-major), None with one pipeline
+        pipe = np.repeat(self.pipeline_indices(E), K) if len(self.pipelines) > 1 else None
         fallback = np.zeros(E * K, dtype=bool)
         leading = who == 0
         if self._msg is not None:
@@ -265,7 +467,7 @@ class AnalyticCore:
             leading = lead == who
             stale = age >= AGE_BOUND * AGE_SCALE  # age clipped: unknown beyond 64 s
             fallback = (heard_nothing | stale | leading) & (who != 0)
-            slot = self.own_sigma(s, who) + self.l0[who]  # Delta s = 0 by construction
+            slot = self.own_sigma(s, who, pipe) + self.l0[who]  # Delta s = 0 by construction
             # s_1 the controller expects: the leading vehicle's generalised along-path length
             # predicted to now, shifted by its own l0 so that g_n(s_1 - l0_n) is n's slot
             heard = value + self.leader_speed * age + self.l0[lead]
@@ -287,6 +489,7 @@ class AnalyticCore:
             leader_s,
             np.repeat(np.stack([u, v, r], -1)[:, None, :], V, axis=1),
         )
+        inp.pipeline = pipe
         if self.leader_speed_source is not None:
             inp.leader_speed_now = np.repeat(np.asarray(self.leader_speed_source(), float), K)
         if self.current_gains is not None:
@@ -324,6 +527,8 @@ class AnalyticCore:
     def delta_s(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
         """The coordination error Delta s (m) each vehicle's controller works with, ``(E, K)``,
         reconstructed from ``obs (E, K, obs_dim)`` as in :meth:`act` (0 for the leader)."""
+        if self._groups is not None:
+            return self._on_groups("delta_s", obs, agents)
         inp, who, fallback, _ = self._inputs(obs, agents)
         ctl = self.controller
         s_dot = ctl.path_gains.k1 * inp.s_e + inp.v_t * np.cos(inp.psi_e)
@@ -332,13 +537,22 @@ class AnalyticCore:
 
     def act(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
         """``obs (E, K, obs_dim)`` of the vehicles ``agents`` (K indices; all when None) ->
-        normalised actions ``(E, K, act_dim)`` (float64)."""
+        normalised actions ``(E, K, act_dim)`` (float64); on a bank each env by the core of
+        its pipeline."""
+        if self._groups is not None:
+            return self._on_groups("_act_one", obs, agents)
+        return self._act_one(obs, agents)
+
+    def _act_one(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`act` on this core's one pipeline (subclasses override this one)."""
         E, K = np.shape(obs)[:2]
         inp, who, fallback, leading = self._inputs(obs, agents)
         x = np.asarray(obs, dtype=np.float64).reshape(E * K, -1)
         cmd, _, rate = self.controller.commands_and_estimate_rate(inp)  # (E*K, V, C)
         if self.fallback is not self.controller and fallback.any():
             sub = FleetInputs(*(getattr(inp, f)[fallback] for f in _INPUT_FIELDS))
+            if inp.pipeline is not None:
+                sub.pipeline = inp.pipeline[fallback]
             if rate is not None:
                 sub.path_angle = inp.path_angle[fallback]
                 sub.current_estimate = inp.current_estimate[fallback]
@@ -357,7 +571,8 @@ class AnalyticCore:
         if am.gate_index is not None:  # the leading vehicle broadcasts, the others listen
             out[:, am.gate_index] = np.where(leading, 1.0, -1.0)
         if am.message_index is not None:  # learned mode: its generalised along-path length
-            sigma = self.own_sigma(x[:, self._s_col] * self._msg_scale, who) / self._msg_scale
+            sigma = self.own_sigma(x[:, self._s_col] * self._msg_scale, who, inp.pipeline)
+            sigma = sigma / self._msg_scale
             out[:, am.message_index] = np.where(leading, sigma, 0.0)
         return out.reshape(E, K, am.dim)
 
@@ -371,3 +586,12 @@ def mission_speed_source(task) -> Callable[[], np.ndarray] | None:
     if getattr(task, "mission", None) is None:
         return None
     return task.leader_speed_now
+
+
+def pipeline_index_source(task) -> Callable[[], np.ndarray] | None:
+    """``() -> task.sim.pipeline_index`` (each env's pipeline index now, ``(num_envs,)``) when
+    the task's simulator flies more than one pipeline, else None."""
+    sim = getattr(task, "sim", None)
+    if sim is None or len(getattr(sim, "pipelines", ())) < 2:
+        return None
+    return lambda: task.sim.pipeline_index

@@ -22,7 +22,7 @@ from auv_envs.control.path_following import (
     yaw_rate_command,
 )
 from auv_envs.control.sampled import step_average
-from auv_envs.core.geometry import PathTable
+from auv_envs.core.geometry import PathBank, PathTable
 from auv_envs.core.vehicles import DynamicModel, VehicleModel
 
 
@@ -46,13 +46,18 @@ class FleetInputs:
     #: (num_envs,) the leader's mission speed now (m/s; None: the constant ``leader_speed``):
     #: the leader's column flies it, the followers' laws keep the nominal speed
     leader_speed_now: np.ndarray | None = None
+    #: (num_envs,) each row's pipeline, an index into the controller's ``leader_paths`` (a
+    #: bank of pipelines; None: its one path)
+    pipeline: np.ndarray | None = None
 
 
 class FleetController:
     """Leader: path following at ``leader_speed``; followers: path following + speed adaptation.
 
     Args:
-        leader_path: the leader's path (the pipeline) used for the exact along-path map.
+        leader_path: the leader's path (the pipeline) used for the exact along-path map; or a
+            list of them (a bank of pipelines), row ``b`` of the inputs on
+            ``leader_path[inp.pipeline[b]]``.
         lateral_offsets_m, along_track_offsets_m: (n_vehicles,) formation geometry; entry 0 is
             the leader.
         leader_speed_mps: v_1^d.
@@ -86,7 +91,17 @@ class FleetController:
         current_aware: CurrentAwareGains | None = None,
         control_period_s: float | None = None,
     ):
-        self.leader_path = leader_path
+        paths = (leader_path,) if isinstance(leader_path, PathTable) else tuple(leader_path)
+        if not paths or not all(isinstance(p, PathTable) for p in paths):
+            raise TypeError(
+                f"leader_path must be a PathTable or a list of them, got {leader_path!r}"
+            )
+        #: the pipelines the rows may be on (``inp.pipeline`` indexes them)
+        self.leader_paths = paths
+        self.leader_path = paths[0]
+        if len(paths) > 1:  # batched look-ups, the tables' own arithmetic (bit for bit)
+            self._leader_bank = PathBank(list(paths))
+            self._psi0 = np.array([float(p.psi[0]) for p in paths])
         self.control_period_s = control_period_s
         self.d = np.asarray(lateral_offsets_m, dtype=float)
         self.l0 = np.asarray(along_track_offsets_m, dtype=float)
@@ -106,7 +121,16 @@ class FleetController:
         leader path's curvature at its slot (1/m); both 0 in the leader's column."""
         E, V = inp.s.shape
         delta_s, c1 = np.zeros((E, V)), np.zeros((E, V))
-        if V > 1:
+        if V > 1 and len(self.leader_paths) > 1:
+            if inp.pipeline is None:
+                raise ValueError("FleetInputs.pipeline is needed: the controller flies a bank")
+            # coordination_error on each row's pipeline (the same arithmetic, batched)
+            pipe = np.asarray(inp.pipeline, dtype=np.intp)[:, None]
+            sigma = np.asarray(inp.leader_s[:, None] - self.l0[1:], dtype=float)
+            pt = self._leader_bank.lookup(np.broadcast_to(pipe, sigma.shape), sigma)
+            target = sigma - self.d[1:] * (pt.psi - self._psi0[pipe])
+            delta_s[:, 1:], c1[:, 1:] = target - inp.s[:, 1:], pt.curvature
+        elif V > 1:
             delta_s[:, 1:], c1[:, 1:] = coordination_error(
                 self.leader_path, inp.leader_s[:, None], inp.s[:, 1:], self.d[1:], self.l0[1:]
             )
