@@ -14,6 +14,7 @@ import yaml
 
 import auv_envs  # noqa: F401
 from auv_envs import formation_v0
+from auv_envs.core import state as st
 
 pytest.importorskip("stable_baselines3")
 
@@ -271,6 +272,28 @@ def test_residual_configs_resolve():
         cfg = load_config(CONFIG_DIR / name)
         assert cfg["env"]["kind"] == kind
         assert ResidualSpec.from_mapping(cfg["env"]["options"]["residual"]).scale == 0.2
+
+
+def test_robust_follower_config_rides_on_the_shipped_tuned_gains():
+    """ppo_formation_residual_robust.yaml corrects the tuned analytic law: its residual gains
+    are baselines/configs/tuned/analytic.yaml's, and its training env draws a different current
+    and start arc length in every episode (the randomisation is on)."""
+    from baselines.config_files import load_yaml
+    from baselines.tune import TUNED_DIR
+
+    cfg = load_config(CONFIG_DIR / "ppo_formation_residual_robust.yaml")
+    assert cfg["env"]["kind"] == "formation_residual" and cfg["max_wall_time_s"] <= 300
+    spec = ResidualSpec.from_mapping(cfg["env"]["options"]["residual"])
+    gains = dict(load_yaml(TUNED_DIR / "analytic.yaml")["gains"])
+    assert spec.k_v == gains.pop("k_v")
+    assert dict(spec.path_gains) == gains
+    task = make_eval_task("formation_residual", 4, cfg["env"]["options"])
+    task.reset(seeds=[1, 2, 3, 4])
+    leader_s = task.sim.state[:, 0, st.S]  # the leader's start arc length (m), per episode
+    current = np.asarray(task.sim.current.velocity())[:, :2]  # (E, 2) m/s
+    assert len(set(np.round(leader_s, 6))) == 4 and leader_s.max() > 50.0
+    assert len({tuple(np.round(c, 6)) for c in current}) == 4
+    assert np.all(np.hypot(current[:, 0], current[:, 1]) <= 0.4)
 
 
 @pytest.mark.parametrize("vehicle_model", ["kinematic", "dynamic"])
