@@ -11,6 +11,11 @@
 # leader_failure_time for every sub-env), so none is trained: the correction rides on the
 # analytic law's takeover.
 # Budget: 300 s of wall time (max_wall_time_s) on the 2-core machine.
+# Measured (docs/learning.md, "Randomised residual followers"): 3 seeds, none better than the
+# tuned law, none shipped. Known flaw: with slots drawn anywhere along the pipe, 5 m of start
+# noise puts two vehicles within the 2 m collision distance in about one episode of eight
+# (validation seed 10000, test seed 50004: 0.8-0.9 m apart at reset), which fails at step 1
+# whatever the policy, and train.ship refuses the run for it.
 env:
   kind: formation_residual
   leader_variant: paper
