@@ -103,8 +103,9 @@ if HAVE_NUMBA:
         return z, slope
 
     @_inline
-    def _lookup(tab, kmax, ds, nsamp, lengths, p, s):
-        """Path look-up (same arithmetic as PathBank.lookup) -> (x, y, z, psi, c)."""
+    def _cell_xy(tab, kmax, ds, nsamp, lengths, p, s):
+        """The cell of path ``p`` at ``s`` (clamped to the path) and the Hermite x, y there (the
+        arithmetic of PathBank.lookup) -> ``(sc, length, h, t, i0, x, y)``."""
         length = lengths[p]
         sc = min(max(s, 0.0), length)
         h = ds[p]
@@ -121,6 +122,13 @@ if HAVE_NUMBA:
         h11 = (t3 - t2) * h
         x = h00 * tab[0, i0] + h10 * tab[5, i0] + h01 * tab[0, i1] + h11 * tab[5, i1]
         y = h00 * tab[1, i0] + h10 * tab[6, i0] + h01 * tab[1, i1] + h11 * tab[6, i1]
+        return sc, length, h, t, i0, x, y
+
+    @_inline
+    def _lookup(tab, kmax, ds, nsamp, lengths, p, s):
+        """Path look-up (same arithmetic as PathBank.lookup) -> (x, y, z, psi, c)."""
+        sc, _length, h, t, i0, x, y = _cell_xy(tab, kmax, ds, nsamp, lengths, p, s)
+        i1 = i0 + 1
         z = _depth(tab, i0, t, h)[0]
         psi = tab[3, i0] + t * (tab[3, i1] - tab[3, i0])
         c = tab[4, i0] + t * (tab[4, i1] - tab[4, i0])
@@ -149,22 +157,8 @@ if HAVE_NUMBA:
         :func:`_depth_slope`'s slope from one cell look-up (within the path both compute the
         cell of ``min(max(s, 0), length) / ds`` and call :func:`_depth` with the same arguments,
         so the values are theirs bit for bit; beyond the ends the slope is 0, as theirs)."""
-        length = lengths[p]
-        sc = min(max(s, 0.0), length)
-        h = ds[p]
-        u = sc / h
-        k = min(int(u), nsamp[p] - 2)
-        t = u - k
-        i0 = p * kmax + k
+        sc, length, h, t, i0, x, y = _cell_xy(tab, kmax, ds, nsamp, lengths, p, s)
         i1 = i0 + 1
-        t2 = t * t
-        t3 = t2 * t
-        h00 = 2 * t3 - 3 * t2 + 1
-        h10 = (t3 - 2 * t2 + t) * h
-        h01 = -2 * t3 + 3 * t2
-        h11 = (t3 - t2) * h
-        x = h00 * tab[0, i0] + h10 * tab[5, i0] + h01 * tab[0, i1] + h11 * tab[5, i1]
-        y = h00 * tab[1, i0] + h10 * tab[6, i0] + h01 * tab[1, i1] + h11 * tab[6, i1]
         z, slope = _depth(tab, i0, t, h)
         psi = tab[3, i0] + t * (tab[3, i1] - tab[3, i0])
         extra = s - sc
