@@ -78,6 +78,7 @@ __all__ = [
     "DEFAULT_SETTLING",
     "EPISODE_VALUES",
     "Rollout",
+    "ever_flagged",
     "bits_per_second",
     "episode_metrics",
     "episode_values",
@@ -387,7 +388,7 @@ def episode_values(ro: Rollout, return_agents: np.ndarray | None = None) -> dict
     return out
 
 
-def _ever(flag: np.ndarray | None, active: np.ndarray) -> np.ndarray | None:
+def ever_flagged(flag: np.ndarray | None, active: np.ndarray) -> np.ndarray | None:
     """Per episode ``(E,)``: ``flag (T, E, V)`` held for some vehicle at a recorded step."""
     if flag is None:
         return None
@@ -400,7 +401,7 @@ def _safety(ro: Rollout) -> dict[str, float]:
     out = {"failed_frac": float(ro.lost.mean())}
     for key, flag in (("lost_frac", ro.lost_vehicle), ("collision_frac", ro.collision),
                       ("grounded_frac", ro.grounded)):  # fmt: skip
-        ever = _ever(flag, ro.active)
+        ever = ever_flagged(flag, ro.active)
         if ever is None and key == "lost_frac":  # a rollout without per-step flags
             ever = ro.lost
         out[key] = float(ever.mean()) if ever is not None else math.nan

@@ -37,7 +37,7 @@ import numpy as np
 
 from baselines.cli import ArgumentParser, check_out_dir, run_main
 from baselines.config_files import load_yaml, save_yaml
-from train.config import json_safe, package_versions
+from train.config import EVAL_DEFAULTS, json_safe, package_versions
 
 __all__ = [
     "MAX_MODEL_BYTES",
@@ -120,12 +120,13 @@ class UnsafeModelError(ValueError):
 def episode_failures(ro) -> list[list[str]]:
     """Per episode of the rollout ``ro``: the failures (``collision``, ``grounding``, ``lost
     vehicle``) that happened at a recorded step, in that order (empty: a safe episode)."""
+    from baselines.evaluation import ever_flagged
+
     out: list[list[str]] = [[] for _ in range(ro.lengths.shape[0])]
     for attr, label in _FAILURES:
-        flag = getattr(ro, attr)
-        if flag is None:
+        ever = ever_flagged(getattr(ro, attr), ro.active)
+        if ever is None:
             continue
-        ever = (flag & ro.active[..., None]).any(axis=(0, 2))
         for e in np.flatnonzero(ever):
             out[e].append(label)
     for e in np.flatnonzero(ro.lost):  # the episode ended in a failure (also without flags)
@@ -147,12 +148,12 @@ def unsafe_episodes(model_path: Path) -> list[str]:
 
     model_path = Path(model_path)
     cfg = load_yaml(model_path.parent / "config.yaml")
-    ev, env = cfg["eval"], cfg["env"]
+    ev, env = {**EVAL_DEFAULTS, **cfg["eval"]}, cfg["env"]
     n_test = ev.get("test_episodes") or ev["episodes"]
     torch.set_num_threads(1)
     bad: list[str] = []
     for split, first, n in (("validation", ev["seed"], ev["episodes"]),
-                            ("test", ev.get("test_seed", 50_000), n_test)):  # fmt: skip
+                            ("test", ev["test_seed"], n_test)):  # fmt: skip
         n = int(n)
         task = make_eval_task(env["kind"], n, {**env["options"], **ev["options"]})
         seeds = int(first) + np.arange(n)
