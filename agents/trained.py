@@ -75,6 +75,7 @@ __all__ = [
     "policy_of",
     "pretrained_names",
     "resolve_run_paths",
+    "withdrawn_models",
 ]
 
 _DEFAULT_REFERENCE = "feedforward"  # FormationFollowerOptions.reference_variant
@@ -104,8 +105,24 @@ def pretrained_names() -> list[str]:
     return sorted(p.name for p in PRETRAINED_DIR.iterdir() if (p / "model.zip").is_file())
 
 
+def withdrawn_models() -> dict[str, dict[str, str]]:
+    """The models that were shipped and are no longer: ``{name: {"reason": ..., "replaced_by":
+    ...}}`` from the ``withdrawn`` entries of ``agents/pretrained/registry.yaml`` (such an entry
+    has no folder)."""
+    path = PRETRAINED_DIR / "registry.yaml"
+    if not path.is_file():
+        return {}
+    registry = safe_load(path.read_text()) or {}
+    return {
+        name: dict(entry["withdrawn"])
+        for name, entry in registry.items()
+        if isinstance(entry, dict) and isinstance(entry.get("withdrawn"), dict)
+    }
+
+
 def _resolve_name(path: str | Path) -> Path:
-    """``path`` itself if it exists or is not a bare name; else the shipped model's folder."""
+    """``path`` itself if it exists or is not a bare name; else the shipped model's folder.
+    A withdrawn model's name raises ``FileNotFoundError`` naming its reason and replacement."""
     p = Path(path)
     if p.exists() or not isinstance(path, str) or not _NAME.fullmatch(path):
         return p
@@ -114,6 +131,13 @@ def _resolve_name(path: str | Path) -> Path:
     folder = PRETRAINED_DIR / path
     if (folder / "model.zip").is_file():
         return folder
+    gone = withdrawn_models().get(path)
+    if gone is not None:
+        raise FileNotFoundError(
+            f"the shipped model {path!r} was withdrawn: {gone.get('reason', 'no reason given')}; "
+            f"use {gone.get('replaced_by')!r} instead (TrainedPolicy.load("
+            f"{gone.get('replaced_by')!r}, env)), or retrain it from its config"
+        )
     names = pretrained_names()
     shipped = f"shipped models: {', '.join(names)}" if names else "no model is shipped yet"
     raise FileNotFoundError(

@@ -12,7 +12,7 @@ the same episode to a gif or mp4.
 
 Examples::
 
-    python -m baselines.enjoy --policy ppo_formation_shared --episodes 3
+    python -m baselines.enjoy --policy ppo_formation_residual --episodes 3
     python -m baselines.enjoy --policy runs/my_ppo_pipeline --render none --episodes 10
 """
 

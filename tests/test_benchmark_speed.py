@@ -53,7 +53,7 @@ def test_batched_episodes_equal_one_at_a_time(env, options):
         assert m_batch["failed_frac"] == np.mean([s[1]["failed_frac"] for s in singles])
 
 
-@pytest.mark.parametrize("run", ["ppo_formation_shared", "ppo_formation_residual"])
+@pytest.mark.parametrize("run", ["ppo_formation_residual", "ppo_leader_gate"])
 def test_batched_trained_episodes_equal_one_at_a_time(run):
     pytest.importorskip("stable_baselines3")
     env, options = SCENARIOS[1]

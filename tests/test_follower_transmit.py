@@ -111,8 +111,9 @@ def test_policy_options_carry_the_mask():
     opened = {"env": {"kind": "formation_residual", "options": {"follower_transmit": True}}}
     assert policy_options_of(opened) == {"follower_transmit": True}
     assert policy_options_of({"env": {"kind": "pipeline", "options": {}}}) == {}
-    # the shipped model whose followers were trained transmitting says so
-    assert policy_options_of("ppo_formation_shared")["follower_transmit"] is True
+    # a model whose followers were trained transmitting says so
+    talking = {"env": {"kind": "formation_shared", "options": {"follower_transmit": True}}}
+    assert policy_options_of(talking) == {"follower_transmit": True}
 
 
 @pytest.mark.skipif(not tk.HAVE_NUMBA, reason="numba not installed")

@@ -13,14 +13,14 @@ import yaml
 pytest.importorskip("stable_baselines3")
 
 from agents import TrainedPolicy  # noqa: E402
-from agents.trained import PRETRAINED_DIR, pretrained_names  # noqa: E402
+from agents.trained import PRETRAINED_DIR, pretrained_names, withdrawn_models  # noqa: E402
 from baselines.env_factory import make_eval_task  # noqa: E402
 from baselines.evaluation import run_episodes  # noqa: E402
 from train import ship as ship_mod  # noqa: E402
 
 SHIPPED = pretrained_names()
 #: what the issue asks to ship: a single-AUV model, a residual one, shared followers, a gate
-REQUIRED_KINDS = {"pipeline", "pipeline_residual", "formation_shared", "leader_gate"}
+REQUIRED_KINDS = {"pipeline", "pipeline_residual", "formation_residual", "leader_gate"}
 
 
 def _config(name: str) -> dict:
@@ -29,9 +29,22 @@ def _config(name: str) -> dict:
 
 def test_registry_lists_exactly_the_shipped_folders():
     registry = yaml.safe_load((PRETRAINED_DIR / "registry.yaml").read_text()) or {}
-    assert set(registry) == set(SHIPPED)
-    kinds = {entry["kind"] for entry in registry.values()}
+    withdrawn = withdrawn_models()
+    assert set(registry) - set(withdrawn) == set(SHIPPED)
+    kinds = {registry[name]["kind"] for name in SHIPPED}
     assert REQUIRED_KINDS <= kinds, f"missing shipped kinds {REQUIRED_KINDS - kinds}"
+
+
+@pytest.mark.parametrize("name", sorted(withdrawn_models()))
+def test_a_withdrawn_model_names_its_replacement(name):
+    """A withdrawn model has no folder; loading it by name says why it went and which shipped
+    model replaces it."""
+    gone = withdrawn_models()[name]
+    assert not (PRETRAINED_DIR / name).exists()
+    assert gone["replaced_by"] in SHIPPED and gone["reason"]
+    task = make_eval_task("formation_shared", 1, {"episode_length_s": 1.0})
+    with pytest.raises(FileNotFoundError, match=f"withdrawn.*{gone['replaced_by']}"):
+        TrainedPolicy.load(name, task)
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -76,6 +89,24 @@ def test_shipped_model_is_safe_on_its_validation_and_test_episodes(name):
     assert ship_mod.unsafe_episodes(PRETRAINED_DIR / name / "model.zip") == []
 
 
+def _benchmark(tmp_path: Path, position_noise_m: float) -> Path:
+    """A two-scenario benchmark config: a short single-AUV scenario (held out) with the given
+    start noise, and a formation one that a single-AUV model does not fly."""
+    cfg = {
+        "episodes": 2,
+        "seed": 20000,
+        "scenarios": [
+            {"name": "short_pipe", "env": "pipeline", "split": "heldout",
+             "options": {"episode_length_s": 3.0, "position_noise_m": position_noise_m}},
+            {"name": "short_formation", "env": "formation", "split": "train", "episodes": 1,
+             "options": {"episode_length_s": 3.0}},
+        ],
+    }  # fmt: skip
+    path = tmp_path / f"bench_{position_noise_m:g}.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
 def test_ship_writes_the_layout(tmp_path):
     """train.ship on a tiny run: the folder, the registry entry, the reproducible evaluation."""
     from test_train import tiny_config, train_tiny
@@ -84,7 +115,8 @@ def test_ship_writes_the_layout(tmp_path):
     dest = tmp_path / "pretrained"
     dest.mkdir()
     (dest / "registry.yaml").write_text("# header kept\n{}\n")
-    folder = ship_mod.ship(run, "tiny_ppo", description="a test", episodes=2, dest=dest)
+    folder = ship_mod.ship(run, "tiny_ppo", description="a test", episodes=2, dest=dest,
+                           benchmark=_benchmark(tmp_path, 1.0))  # fmt: skip
     for f in ("model.zip", "config.yaml", "eval.json", "best.json", "seed", "evaluation.json"):
         assert (folder / f).is_file(), f
     text = (dest / "registry.yaml").read_text()
@@ -98,21 +130,21 @@ def test_ship_writes_the_layout(tmp_path):
     again = ship_mod.evaluate_shipped(folder)
     assert again["mean_abs_y_e_m"] == pytest.approx(saved["metrics"]["mean_abs_y_e_m"], rel=1e-9)
     with pytest.raises(ValueError, match="exists"):
-        ship_mod.ship(run, "tiny_ppo", episodes=2, dest=dest)
+        ship_mod.ship(run, "tiny_ppo", episodes=2, dest=dest, benchmark=None)
     for bad in ("bad name!", ".", "..", ".hidden"):
         with pytest.raises(ValueError, match="--name"):
-            ship_mod.ship(run, bad, episodes=2, dest=dest, overwrite=True)
+            ship_mod.ship(run, bad, episodes=2, dest=dest, overwrite=True, benchmark=None)
     assert (dest / "tiny_ppo" / "model.zip").is_file()  # nothing above or beside it was touched
     (dest / "stray").mkdir()
     with pytest.raises(ValueError, match="no model.zip"):
-        ship_mod.ship(run, "stray", episodes=2, dest=dest, overwrite=True)
+        ship_mod.ship(run, "stray", episodes=2, dest=dest, overwrite=True, benchmark=None)
     # an empty registry file is an empty registry; a broken one stops before anything is written
     (dest / "registry.yaml").write_text("")
-    ship_mod.ship(run, "again", episodes=1, dest=dest)
+    ship_mod.ship(run, "again", episodes=1, dest=dest, benchmark=None)
     assert set(yaml.safe_load((dest / "registry.yaml").read_text())) == {"again"}
     (dest / "registry.yaml").write_text("- a list\n")
     with pytest.raises(ValueError, match="registry"):
-        ship_mod.ship(run, "third", episodes=1, dest=dest)
+        ship_mod.ship(run, "third", episodes=1, dest=dest, benchmark=None)
     assert not (dest / "third").exists()
     with pytest.raises(FileNotFoundError, match="missing"):
         ship_mod.ship(Path(tmp_path / "nothing"), "x", dest=dest)
@@ -161,14 +193,43 @@ def test_ship_refuses_a_model_that_loses_a_vehicle(tmp_path):
     dest = tmp_path / "pretrained"
     dest.mkdir()
     with pytest.raises(ship_mod.UnsafeModelError, match="refusing to ship") as err:
-        ship_mod.ship(unsafe, "unsafe_ppo", episodes=1, dest=dest)
+        ship_mod.ship(unsafe, "unsafe_ppo", episodes=1, dest=dest, benchmark=None)
     n_val, n_test = cfg["eval"]["episodes"], cfg["eval"]["test_episodes"]
     assert len(err.value.episodes) == n_val + n_test
     assert err.value.episodes[0] == f"validation episode seed {cfg['eval']['seed']}: lost vehicle"
     assert f"test episode seed {cfg['eval']['test_seed']}: lost vehicle" in str(err.value)
     assert not (dest / "unsafe_ppo").exists() and not (dest / "registry.yaml").exists()
-    ship_mod.ship(run, "safe_ppo", episodes=1, dest=dest)
+    ship_mod.ship(run, "safe_ppo", episodes=1, dest=dest, benchmark=None)
     assert (dest / "safe_ppo" / "model.zip").is_file()
+
+
+def test_ship_refuses_a_model_that_loses_a_vehicle_on_a_benchmark_episode(tmp_path):
+    """A model safe on its own validation and test episodes is still not shipped when a
+    benchmark scenario (here a held-out one with starts far beyond the lost distance) loses its
+    vehicle: the error names the scenario, its split and each episode's seed; a formation
+    scenario is not flown by a single-AUV model; --benchmark-episodes caps the episodes and is
+    checked before anything flies."""
+    from test_train import tiny_config, train_tiny
+
+    run = train_tiny(tmp_path, "tiny", tiny_config("pipeline"))
+    model = run / "best_model.zip"
+    unsafe_bench = _benchmark(tmp_path, 5000.0)
+    assert ship_mod.unsafe_episodes(model) == []
+    assert ship_mod.unsafe_benchmark_episodes(model, _benchmark(tmp_path, 1.0)) == []
+    bad = ship_mod.unsafe_benchmark_episodes(model, unsafe_bench)
+    assert bad == [f"benchmark short_pipe (heldout) episode seed {20000 + i}: lost vehicle"
+                   for i in range(2)]  # fmt: skip
+    assert len(ship_mod.unsafe_benchmark_episodes(model, unsafe_bench, max_episodes=1)) == 1
+    dest = tmp_path / "pretrained"
+    dest.mkdir()
+    with pytest.raises(ship_mod.UnsafeModelError, match="short_pipe"):
+        ship_mod.ship(run, "bench_unsafe", episodes=1, dest=dest, benchmark=unsafe_bench)
+    assert not (dest / "bench_unsafe").exists() and not (dest / "registry.yaml").exists()
+    for n in (0, -1, True, 1.5):
+        with pytest.raises(ValueError, match="--benchmark-episodes"):
+            ship_mod.ship(run, "x", dest=dest, benchmark=unsafe_bench, benchmark_episodes=n)
+    with pytest.raises(FileNotFoundError, match="--benchmark"):
+        ship_mod.ship(run, "x", dest=dest, benchmark=tmp_path / "missing.yaml")
 
 
 def test_episode_failures_names_each_failure_of_each_episode():

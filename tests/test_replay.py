@@ -87,7 +87,7 @@ def test_shipped_model_flies_its_env_with_its_observation_options():
 def test_a_run_folder_is_a_policy(capsys):
     from agents.trained import PRETRAINED_DIR
 
-    folder = PRETRAINED_DIR / "ppo_formation_shared"  # a run folder's layout
+    folder = PRETRAINED_DIR / "ppo_formation_residual"  # a run folder's layout
     argv = ["--policy", str(folder), "--render", "rgb_array", "--seconds", "1", "--episodes", "2"]
     assert run_main(enjoy.main, argv) == 0
     out = capsys.readouterr().out

@@ -17,7 +17,11 @@ Safety first: before anything is written, the model flies every validation episo
 ``eval.seed + i``, ``eval.episodes`` of them) and every test episode (``eval.test_seed + i``,
 ``eval.test_episodes``) of its config (:func:`unsafe_episodes`); if any of them collides,
 grounds or loses a vehicle, nothing ships and the ``ValueError`` names those episodes (split,
-seed, what happened).
+seed, what happened). Then it flies every scenario of the benchmark config (``--benchmark``,
+default ``baselines/configs/benchmark.yaml``: both splits, the scenarios the model's env kind
+flies, each scenario's own episodes and seeds; ``--benchmark-episodes`` caps the episodes per
+scenario) with the same rule (:func:`unsafe_benchmark_episodes`): a model that collides, grounds
+or loses a vehicle on any benchmark episode does not ship either.
 
 It then adds ``NAME`` to ``agents/pretrained/registry.yaml`` with the description, the env kind,
 the algorithm, the seed, the step count and the evaluation figures. An existing ``NAME`` is
@@ -43,6 +47,7 @@ __all__ = [
     "MAX_MODEL_BYTES",
     "UnsafeModelError",
     "evaluate_shipped",
+    "unsafe_benchmark_episodes",
     "unsafe_episodes",
     "main",
     "reevaluate",
@@ -51,6 +56,8 @@ __all__ = [
 ]
 
 MAX_MODEL_BYTES = 5 * 1024 * 1024
+#: the benchmark whose episodes a shipped model must fly safely (``--benchmark``)
+BENCHMARK_CONFIG = Path(__file__).resolve().parents[1] / "baselines" / "configs" / "benchmark.yaml"
 #: figures of the evaluation copied into the registry
 REGISTRY_METRICS = ("mean_abs_y_e_m", "steady_abs_y_e_m", "mean_abs_delta_s_m", "bits_per_s",
                     "fleet_bits_per_s", "mean_return", "lost_frac", "failed_frac")  # fmt: skip
@@ -70,6 +77,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="one line for registry.yaml (default: algorithm and env kind)")  # fmt: skip
     p.add_argument("--episodes", type=int, default=4,
                    help="test episodes of the shipped evaluation (evaluation.json)")  # fmt: skip
+    p.add_argument("--benchmark", type=Path, default=BENCHMARK_CONFIG,
+                   help="benchmark config whose episodes (both splits) the model must fly "
+                   "safely")  # fmt: skip
+    p.add_argument("--benchmark-episodes", type=int, default=None,
+                   help="at most this many episodes per benchmark scenario (default: each "
+                   "scenario's own)")  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="replace a shipped NAME")
     p.add_argument("--dest", type=Path, default=None,
                    help="pretrained folder (default: the package's agents/pretrained)")  # fmt: skip
@@ -113,7 +126,7 @@ class UnsafeModelError(ValueError):
         self.episodes = list(episodes)
         super().__init__(
             f"refusing to ship {run}: its model collided, grounded or lost a vehicle in "
-            f"{len(episodes)} validation/test episode(s): {'; '.join(episodes)}"
+            f"{len(episodes)} validation, test or benchmark episode(s): {'; '.join(episodes)}"
         )
 
 
@@ -164,6 +177,62 @@ def unsafe_episodes(model_path: Path) -> list[str]:
     return bad
 
 
+def _check_benchmark_args(config: Path, max_episodes: int | None) -> None:
+    """``ValueError`` / ``FileNotFoundError`` for a bad ``--benchmark`` or
+    ``--benchmark-episodes``, before any episode is flown."""
+    from baselines.benchmark import resolve_config
+
+    if max_episodes is not None and (
+        isinstance(max_episodes, bool) or not isinstance(max_episodes, int) or max_episodes < 1
+    ):
+        raise ValueError(f"--benchmark-episodes must be an integer >= 1, got {max_episodes!r}")
+    if not config.is_file():
+        raise FileNotFoundError(f"--benchmark: no benchmark config at {config}")
+    resolve_config({**load_yaml(config), "runs": []})
+
+
+def unsafe_benchmark_episodes(
+    model_path: Path, config: Path = BENCHMARK_CONFIG, max_episodes: int | None = None
+) -> list[str]:
+    """Fly the model ``model_path`` (a run's ``model.zip`` / ``best_model.zip``, its
+    ``config.yaml`` beside it) on every scenario of the benchmark ``config`` that its env kind
+    flies (both splits; the benchmark's seeds, episode ``i`` from ``seed + i``; at most
+    ``max_episodes`` per scenario when given) with the options the benchmark gives it; one line
+    per episode that collided, grounded or lost a vehicle (``"benchmark formation_micromodem
+    (heldout) episode seed 20003: collision"``), empty when all were safe. A scenario whose
+    observation or action space the model does not fit is not flown (as in the benchmark)."""
+    import torch
+
+    from baselines.benchmark import policy_specs, resolve_config
+    from baselines.env_factory import make_task
+    from baselines.evaluation import run_episodes
+
+    _check_benchmark_args(Path(config), max_episodes)
+    raw = load_yaml(Path(config))
+    raw = {**raw, "runs": [str(model_path)], "variants": [], "current_aware_variants": [],
+           "baselines": False, "tuned": False}  # fmt: skip
+    cfg = resolve_config(raw)
+    (spec,) = policy_specs(cfg)
+    torch.set_num_threads(1)
+    bad: list[str] = []
+    for sc in cfg["scenarios"]:
+        if not spec.flies(sc):
+            continue
+        n = sc["episodes"] if max_episodes is None else min(sc["episodes"], max_episodes)
+        task = make_task(sc["env"], n, {**sc["options"], **spec.options})
+        try:
+            policy = spec.make(task)
+        except ValueError:  # its spaces do not fit this scenario: the benchmark skips it too
+            continue
+        seeds = cfg["seed"] + np.arange(n)
+        for seed, what in zip(seeds, episode_failures(run_episodes(task, policy, seeds)),
+                              strict=True):  # fmt: skip
+            if what:
+                bad.append(f"benchmark {sc['name']} ({sc['split']}) episode seed {int(seed)}: "
+                           f"{', '.join(what)}")  # fmt: skip
+    return bad
+
+
 def _read_registry(path: Path) -> dict[str, Any]:
     """The registry's entries (an absent or empty file: none); ``ValueError`` if it is not a
     mapping."""
@@ -181,8 +250,12 @@ def _read_registry(path: Path) -> dict[str, Any]:
 
 def ship(run: Path, name: str, which: str = "best", description: str | None = None,
          episodes: int = 4,
-         overwrite: bool = False, dest: Path | None = None) -> Path:  # fmt: skip
-    """Copy the run into ``dest/NAME`` and register it (module docstring); returns the folder."""
+         overwrite: bool = False, dest: Path | None = None,
+         benchmark: Path | None = BENCHMARK_CONFIG,
+         benchmark_episodes: int | None = None) -> Path:  # fmt: skip
+    """Copy the run into ``dest/NAME`` and register it (module docstring); returns the folder.
+    ``benchmark``: the benchmark config whose episodes the model must fly safely (None: only
+    the run's own validation and test episodes)."""
     from agents.trained import _NAME, PRETRAINED_DIR, obs_stats_path
 
     run = Path(run)
@@ -206,7 +279,11 @@ def ship(run: Path, name: str, which: str = "best", description: str | None = No
         raise ValueError(f"{folder} exists: --overwrite replaces it")
     registry_path = dest / "registry.yaml"
     registry = _read_registry(registry_path)  # before anything is written
+    if benchmark is not None:
+        _check_benchmark_args(Path(benchmark), benchmark_episodes)
     unsafe = unsafe_episodes(src)
+    if not unsafe and benchmark is not None:
+        unsafe = unsafe_benchmark_episodes(src, benchmark, benchmark_episodes)
     if unsafe:
         raise UnsafeModelError(run, unsafe)
     if folder.exists():
@@ -296,7 +373,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.dest is not None:
         check_out_dir(args.dest, "--dest")
     folder = ship(args.run, args.name, args.which, args.description, args.episodes,
-                  args.overwrite, args.dest)  # fmt: skip
+                  args.overwrite, args.dest, args.benchmark,
+                  args.benchmark_episodes)  # fmt: skip
     how = args.name if args.dest is None else str(folder)
     print(f"shipped {args.run} as {folder} (TrainedPolicy.load({how!r}, env))")
     return 0

@@ -22,23 +22,11 @@ ppo_formation_residual:
     lost_frac: 0.0
     failed_frac: 0.0
 ppo_formation_shared:
-  description: PPO, one network for both followers with lane mirroring on 300 s missions,
-    the leader analytic (seed 2 of 3, best validation model)
-  kind: formation_shared
-  algo: PPO
-  seed: 2
-  timesteps: 6004736
-  model: best
-  test_episodes: 4
-  test:
-    mean_abs_y_e_m: 0.4963294489065279
-    steady_abs_y_e_m: 0.09987371641714858
-    mean_abs_delta_s_m: 0.5265214321660664
-    bits_per_s: 154.55555555555554
-    fleet_bits_per_s: 419.97333333333336
-    mean_return: -4145.306039335811
-    lost_frac: 0.0
-    failed_frac: 0.0
+  withdrawn:
+    reason: it failed benchmark episodes (4 % of the training split's, 23 % of the held-out
+      split's, 16 episodes per randomised scenario; collisions and lost vehicles in cross
+      currents, after a leader failure, at inspection stops and from random starts)
+    replaced_by: ppo_formation_residual
 ppo_leader_gate:
   description: PPO transmit gate of the leader under a 32 bit/s budget at a price
     of 1 per budget share (seed 1)
