@@ -61,6 +61,18 @@ CASES = [
         "formation",
         {"leader_failure_time": 0.5, "leader_failure_mode": "silent", "leader_timeout_s": 2.0},
     ),
+    # each episode's failure time drawn at reset (auto-resets draw anew), with the mission
+    # profile's draws before it
+    ("formation", {"leader_failure_time": [0.3, 2.0], "leader_timeout_s": 2.0}),
+    (
+        "formation",
+        {
+            "leader_failure_time": [0.5, 3.0],
+            "leader_failure_mode": "silent",
+            "leader_timeout_s": 2.0,
+            "inspection_stops": {"per_100m": 5, "duration_s": [1, 3]},
+        },
+    ),  # fmt: skip
     (
         "formation",
         {
@@ -192,6 +204,8 @@ def test_fused_step_equals_stage_by_stage(kind, kw) -> None:
     np.testing.assert_array_equal(ft.coverage._seen, rt.coverage._seen)
     np.testing.assert_array_equal(ft.state(), rt.state())
     np.testing.assert_array_equal(ft.leader, rt.leader)
+    if "leader_failure_time" in kw:  # the failure times drawn at every reset
+        np.testing.assert_array_equal(ft.leader_failure_time_s, rt.leader_failure_time_s)
     if sf.channel is not None and sf.channel.airtime_mode:  # the airtime machine ran
         assert sr.channel.sent_count.sum() > 0
     if sf.channel is not None:
@@ -205,7 +219,16 @@ def test_fused_step_equals_stage_by_stage(kind, kw) -> None:
 NUMPY_CASES = [
     {},
     {"leader_failure_time": 1.0, "leader_timeout_s": 2.0},
+    {"leader_failure_time": [0.3, 2.0], "leader_timeout_s": 2.0},
     {"leader_failure_time": 0.5, "leader_failure_mode": "silent", "leader_timeout_s": 2.0},
+    # slots anywhere along the pipeline, lanes 3 m apart: start noise redrawn where two
+    # vehicles would start within the collision distance (at resets and auto-resets)
+    {
+        "start": {"positions_m": None},
+        "start_arc_length_m": "random",
+        "lateral_offsets_m": [0.0, -3.0, 3.0],
+        "along_track_offsets_m": 0.0,
+    },  # fmt: skip
     {"channel": "micromodem", "transmit_gate": True},
     {"channel": "nanomodem", "transmit_gate": True},
     {
@@ -245,8 +268,9 @@ def test_fused_step_equals_numpy_backend(kw) -> None:
         {},
         {"leader_failure_time": 1.0, "leader_timeout_s": 2.0},
         {"channel": "nanomodem", "transmit_gate": True},
+        {"leader_failure_time": [0.3, 2.0], "leader_timeout_s": 2.0},
     ],
-    ids=["default", "failure", "airtime"],
+    ids=["default", "failure", "airtime", "failure-range"],
 )
 def test_fused_step_threaded_equals_serial(monkeypatch, kw) -> None:
     """Above the batch threshold the fused step runs its stages' prange twins: the same."""

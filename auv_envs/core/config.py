@@ -104,6 +104,10 @@ class StartConfig:
     ``[max(0, max l0), L - START_END_MARGIN_M]`` for a pipeline of length ``L``;
     :func:`auv_envs.core.world.start_arc_bounds`). One uniform draw of the env's stream per
     reset, after the start noise.
+
+    The formation tasks keep every start at least their ``collision_distance_m`` apart: the
+    position noise of an env whose draw puts two vehicles closer is drawn again
+    (:class:`~auv_envs.core.simulator.Simulator`, ``min_start_separation_m``).
     """
 
     positions_m: tuple[tuple[float, float, float], ...] | None = PAPER_INITIAL_POSITIONS_M

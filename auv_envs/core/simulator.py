@@ -58,7 +58,7 @@ from auv_envs.core.integrators import get_integrator, max_stable_step, substep_c
 from auv_envs.core.pipelines import make_pipeline
 from auv_envs.core.random import BatchedRandom
 from auv_envs.core.seabed import apply_profile
-from auv_envs.core.validation import check_num_envs
+from auv_envs.core.validation import check_num_envs, check_range
 from auv_envs.core.vehicles import VehicleModel, make_model
 from auv_envs.core.vehicles.heave import heave_acceleration
 from auv_envs.core.world import check_in_water, start_arc_bounds
@@ -132,13 +132,42 @@ def resolve_backend(name: str) -> str:
     return name
 
 
-class Simulator:
-    """Batched simulation of ``num_envs`` scenarios of ``config.n_vehicles`` vehicles each."""
+#: redraws of a row's horizontal start noise while its vehicles start too close (then shrunk)
+START_REDRAWS = 16
+#: halvings of a row's start noise tried after the redraws (then it starts without noise)
+START_SHRINK_STEPS = 8
+#: most arc lengths per pipeline at which a drawn start arc length's slots are checked
+START_CHECK_POINTS = 4096
 
-    def __init__(self, config: SimConfig, num_envs: int = 1):
+
+class Simulator:
+    """Batched simulation of ``num_envs`` scenarios of ``config.n_vehicles`` vehicles each.
+
+    ``min_start_separation_m`` (m, default 0: unchecked): no reset starts two vehicles closer
+    than this 3-D distance (the formation tasks pass their ``collision_distance_m``, named in
+    the errors by ``separation_name``). A row whose horizontal start noise puts two vehicles
+    closer gets fresh noise from its own stream (up to :data:`START_REDRAWS` draws), then its
+    last noise halved until it fits (up to :data:`START_SHRINK_STEPS` times), then none: so a
+    start stays a function of the env's seed, the same on both backends, and the rows whose
+    first draw fits are unchanged. A configuration whose vehicles start too close without any
+    noise is refused at construction with a ``ValueError`` naming the options.
+    """
+
+    def __init__(
+        self,
+        config: SimConfig,
+        num_envs: int = 1,
+        min_start_separation_m: float = 0.0,
+        separation_name: str = "min_start_separation_m",
+    ):
         self.config = config
         self.num_envs = check_num_envs(num_envs)
         self.n_vehicles = config.n_vehicles
+        self.min_start_separation_m = check_range(
+            separation_name, min_start_separation_m, 0.0, unit="m"
+        )
+        self._separation_name = separation_name
+        self._diagonal = np.eye(self.n_vehicles, dtype=bool)
         self._model = make_model(config.vehicle_model, config.kinematic, config.dynamic,
                                  config.heave, config.actuation)  # fmt: skip
         self.pipelines, self.paths = build_paths(config)
@@ -177,6 +206,8 @@ class Simulator:
             parallel = E * V >= kernels.PARALLEL_THRESHOLD
             self._step_kernel = kernels.step_parallel if parallel else kernels.step_serial
             self._obs_kernel = kernels.observe_parallel if parallel else kernels.observe_serial
+        if self.min_start_separation_m > 0.0 and V > 1:
+            self._check_start_separation()
 
     @property
     def model(self) -> VehicleModel:
@@ -242,26 +273,19 @@ class Simulator:
         noise = self.rng.uniform((V, 4), rows) * 2.0 - 1.0  # (n, V, 4) in [-1, 1)
         x = np.zeros((n, V, st.STATE_DIM))
         if start.positions_m is not None:
-            pos = np.broadcast_to(np.asarray(start.positions_m), (n, V, 3)).copy()
+            base = np.broadcast_to(np.asarray(start.positions_m), (n, V, 3)).copy()
             heading = np.broadcast_to(np.asarray(start.headings_rad, dtype=float), (n, V)).copy()
-        elif self._start_arc is not None:  # the leader's start arc length drawn per episode
-            lo, hi = self._start_arc[0][pipe], self._start_arc[1][pipe]
-            s0 = np.minimum(lo + (hi - lo) * self.rng.uniform((), rows), hi)
-            sigma = s0[:, None] - self.along_track_offsets  # (n, V) leader-path arc lengths
-            psi = self._lookup(self.pipeline_bank, np.repeat(pipe[:, None], V, axis=1), sigma)[3]
-            s_own = sigma - self.lateral_offsets * (psi - self.pipeline_bank.psi_start[pipe, None])
-            pt = self._lookup(self.bank, pidx, s_own)
-            pos = np.moveaxis(pt[:3], 0, -1).copy()
-            heading = pt[3] + np.asarray(start.headings_rad, dtype=float)
         else:
-            sigma = start.arc_length_m - self.along_track_offsets  # leader-path arc length
-            s_own = sigma - self.lateral_offsets * (
-                self._lookup_psi(pipe, sigma) - self.pipeline_bank.psi_start[pipe, None]
-            )
-            pt = self._lookup(self.bank, pidx, np.broadcast_to(s_own, (n, V)))
-            pos = np.moveaxis(pt[:3], 0, -1).copy()  # (n, V, 3) x, y, z
-            heading = pt[3] + np.asarray(start.headings_rad, dtype=float)
+            s0 = None
+            if self._start_arc is not None:  # the leader's start arc length drawn per episode
+                lo, hi = self._start_arc[0][pipe], self._start_arc[1][pipe]
+                s0 = np.minimum(lo + (hi - lo) * self.rng.uniform((), rows), hi)
+            base, psi = self._slot_poses(pipe, s0)
+            heading = psi + np.asarray(start.headings_rad, dtype=float)
+        pos = base.copy()
         pos[..., :2] += start.position_noise_m * noise[..., :2]
+        if self.min_start_separation_m > 0.0 and V > 1:
+            self._separate_start(rows, base, pos)
         heading = heading + start.heading_noise_rad * noise[..., 2]
         x[..., st.X : st.Z + 1] = pos
         x[..., st.PSI] = wrap_angle(heading)
@@ -276,6 +300,119 @@ class Simulator:
             self.channel.reset(mask)
         self._obs = None
         self._obs_ready = False
+
+    def _slot_poses(self, pipe: np.ndarray, s0: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """The fleet in its formation slots without noise: positions ``(n, V, 3)`` (x, y,
+        depth, m) and path headings ``(n, V)`` (rad) on pipelines ``pipe`` ``(n,)`` with the
+        leader at arc length ``s0`` ``(n,)`` (m), or at ``start.arc_length_m`` when None."""
+        V = self.n_vehicles
+        pidx = pipe[:, None] * V + np.arange(V, dtype=np.intp)
+        if s0 is not None:
+            sigma = s0[:, None] - self.along_track_offsets  # (n, V) leader-path arc lengths
+            psi = self._lookup(self.pipeline_bank, np.repeat(pipe[:, None], V, axis=1), sigma)[3]
+            s_own = sigma - self.lateral_offsets * (psi - self.pipeline_bank.psi_start[pipe, None])
+            pt = self._lookup(self.bank, pidx, s_own)
+        else:
+            sigma = self.config.start.arc_length_m - self.along_track_offsets  # leader path
+            s_own = sigma - self.lateral_offsets * (
+                self._lookup_psi(pipe, sigma) - self.pipeline_bank.psi_start[pipe, None]
+            )
+            pt = self._lookup(self.bank, pidx, np.broadcast_to(s_own, pidx.shape))
+        return np.moveaxis(pt[:3], 0, -1).copy(), pt[3]
+
+    def _too_close(self, pos: np.ndarray) -> np.ndarray:
+        """``(m,)`` bool: rows of positions ``(m, V, 3)`` (m) where two vehicles are closer
+        than ``min_start_separation_m`` (3-D distance, as the tasks' collision check)."""
+        diff = pos[:, :, None, :] - pos[:, None, :, :]
+        dist = np.sqrt(np.einsum("esrk,esrk->esr", diff, diff))
+        dist[:, self._diagonal] = np.inf
+        return np.min(dist, axis=(1, 2)) < self.min_start_separation_m
+
+    def _separate_start(self, rows: np.ndarray, base: np.ndarray, pos: np.ndarray) -> None:
+        """In place: the rows of start positions ``pos`` ``(n, V, 3)`` (``base`` without the
+        noise) whose vehicles are closer than ``min_start_separation_m`` get fresh horizontal
+        noise from their own streams, up to :data:`START_REDRAWS` times; a row still too close
+        then keeps its last noise scaled by 1/2, 1/4, ... (the first that fits, up to
+        :data:`START_SHRINK_STEPS` halvings), and else starts without noise. A start that is
+        too close even without noise raises ``ValueError`` (the construction check refuses
+        such configurations; see :meth:`_check_start_separation`)."""
+        bad = np.flatnonzero(self._too_close(pos))
+        if bad.size == 0:
+            return
+        V, width = self.n_vehicles, self.config.start.position_noise_m
+        noise = np.zeros((bad.size, V, 2))
+        if width > 0.0:
+            for _ in range(START_REDRAWS):
+                noise = self.rng.uniform((V, 2), rows[bad]) * 2.0 - 1.0
+                pos[bad, :, :2] = base[bad, :, :2] + width * noise
+                keep = self._too_close(pos[bad])
+                bad, noise = bad[keep], noise[keep]
+                if bad.size == 0:
+                    return
+            for k in range(1, START_SHRINK_STEPS + 1):
+                pos[bad, :, :2] = base[bad, :, :2] + (width * 0.5**k) * noise
+                keep = self._too_close(pos[bad])
+                bad, noise = bad[keep], noise[keep]
+                if bad.size == 0:
+                    return
+        pos[bad] = base[bad]
+        still = bad[self._too_close(pos[bad])]
+        if still.size:
+            e = int(rows[still[0]])
+            raise ValueError(
+                f"env {e}: its fleet starts closer than {self._separation_name} "
+                f"({self.min_start_separation_m} m) even without start noise; give lanes "
+                "(lateral_offsets_m, along_track_offsets_m, altitudes_m), start positions or a "
+                "start arc length that keep the vehicles apart"
+            )
+
+    def _check_start_separation(self) -> None:
+        """Refuse (``ValueError`` naming the options) a start that puts two vehicles closer
+        than ``min_start_separation_m`` without any noise: fixed ``start.positions_m``; the
+        formation slots at ``start.arc_length_m`` on every pipeline; or, with the start arc
+        length drawn per episode, the slots at every point of its range on every pipeline
+        (sampled at ``table_spacing_m``, at most :data:`START_CHECK_POINTS` points per
+        pipeline)."""
+        start, name, dmin = self.config.start, self._separation_name, self.min_start_separation_m
+        if start.positions_m is not None:
+            pos = np.asarray(start.positions_m, dtype=float)[None]
+            where = np.zeros(1)
+            what = "start.positions_m"
+        elif self._start_arc is None:
+            pipe = np.arange(len(self.pipelines), dtype=np.intp)
+            pos = self._slot_poses(pipe, None)[0]
+            where = np.full(pipe.shape, start.arc_length_m)
+            what = "the formation slots at start.arc_length_m"
+        else:
+            lo, hi = self._start_arc
+            pipes, s0s = [], []
+            for p in range(len(self.pipelines)):
+                span = hi[p] - lo[p]
+                m = int(min(START_CHECK_POINTS, np.ceil(span / self.config.table_spacing_m))) + 1
+                s0s.append(np.linspace(lo[p], hi[p], m))
+                pipes.append(np.full(m, p, dtype=np.intp))
+            pipe, where = np.concatenate(pipes), np.concatenate(s0s)
+            pos = self._slot_poses(pipe, where)[0]
+            what = "the formation slots along start.arc_length_range_m (start_arc_length_m)"
+        bad = np.flatnonzero(self._too_close(pos))
+        if bad.size == 0:
+            return
+        r = int(bad[0])
+        diff = pos[r, :, None, :] - pos[r, None, :, :]
+        dist = np.sqrt(np.einsum("srk,srk->sr", diff, diff))
+        dist[self._diagonal] = np.inf
+        i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
+        i, j = min(i, j), max(i, j)
+        if start.positions_m is not None:
+            at, hint = "", f"start.positions_m[{i}] and start.positions_m[{j}]"
+        else:
+            at = f" with the leader at arc length {where[r]:.2f} m of pipeline {int(pipe[r])}"
+            hint = f"lateral_offsets_m, along_track_offsets_m, altitudes_m [{i}] and [{j}]"
+        raise ValueError(
+            f"{what} put vehicles {i} and {j} {dist[i, j]:.3f} m apart{at}, closer than "
+            f"{name} ({dmin} m) before any start noise: move {hint} apart (at least {dmin} m "
+            "in 3-D)"
+        )
 
     def _lookup(self, bank, pidx: np.ndarray, s: np.ndarray) -> np.ndarray:
         """``bank.lookup(pidx, s)`` (``bank``: :attr:`bank` or :attr:`pipeline_bank`) as an

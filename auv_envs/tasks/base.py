@@ -26,7 +26,9 @@ seabed at some time in the step); with more than one vehicle ``min_separation_m`
 segments between substeps), and ``collision`` (``min_separation_m < collision_distance_m``).
 So a vehicle crossing a 1 m ridge or two vehicles meeting head-on are reported at every
 ``dt_s``; the ``failure`` and ``separation`` reward terms use these swept values. The infos of
-a reset (no step) are those of the state itself.
+a reset (no step) are those of the state itself; no reset starts two vehicles closer than
+``collision_distance_m`` (the simulator's ``min_start_separation_m``: start noise that would
+is drawn again, a start too close without noise is refused at construction).
 
 With Numba (the simulator's ``"numba"`` backend) the safety checks, failures and reward terms
 of a step are one compiled kernel (``auv_envs.tasks.kernels.terms_serial`` / ``terms_parallel``
@@ -130,7 +132,13 @@ class BaseTask:
         self, options, num_envs: int = 1, transmit_gate: bool = False, learned_message: bool = False
     ):
         self.options = options
-        self.sim = Simulator(options.sim, num_envs)
+        # no reset starts two vehicles within the collision distance (Simulator's start check)
+        self.sim = Simulator(
+            options.sim,
+            num_envs,
+            min_start_separation_m=float(getattr(options, "collision_distance_m", 0.0)),
+            separation_name="collision_distance_m",
+        )
         self.num_envs = self.sim.num_envs
         self.n_agents = self.sim.n_vehicles
         V = self.n_agents

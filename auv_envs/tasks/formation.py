@@ -23,7 +23,9 @@ drawn per episode at reset, after the simulator's own draws, from each env's str
 :meth:`FormationTask.leader_speed_now` (and ``task.mission``) for the leader's policy, which
 flies it (:class:`agents.AnalyticPolicy`); the step itself does not read it.
 
-Leader failure (``leader_failure_time``, s; ``None`` = never). At that time the leader fails:
+Leader failure (``leader_failure_time``, s; ``None`` = never; ``[lo, hi]``: each episode's
+failure time drawn uniformly in it at reset, one draw of the env's stream after the mission
+profile's, kept in :attr:`FormationTask.leader_failure_time_s`). At that time the leader fails:
 ``leader_failure_mode="stop"`` halts it in place (position and heading frozen, velocities zero,
 its actions ignored), ``"silent"`` lets it fly on under its actions but it never transmits
 again. The followers can only notice from the age of its last message: after
@@ -84,7 +86,11 @@ class FormationTask(BaseTask):
         self._alt = np.asarray(options.sim.altitudes_m, dtype=float)
         self._slot = np.full((self.num_envs, V, 3), np.nan)
         self._pipes = PathSampler(self.sim.pipeline_bank)
-        self._fail_time = options.leader_failure_time
+        t, self._fail_range = options.leader_failure_time, options.leader_failure_range_s
+        #: each env's leader failure time this episode (s), ``(num_envs,)``; None: never
+        self._fail_time = None if t is None else np.full(self.num_envs, np.inf)
+        if t is not None and self._fail_range is None:
+            self._fail_time[:] = t
         self._fail_stop = options.leader_failure_mode == "stop"
         self._timeout = options.leader_timeout_s
         self.leader = np.zeros(self.num_envs, dtype=np.intp)  #: index of the leading vehicle
@@ -116,9 +122,19 @@ class FormationTask(BaseTask):
         self.leader[m] = 0
         self.failed[m] = False
         self._failed_at[m] = np.inf
+        rows = np.arange(self.num_envs) if mask is None else m
         if self.mission is not None:  # drawn after the simulator's own reset draws
-            rows = np.arange(self.num_envs) if mask is None else m
             self.mission.reset(rows, self.sim.rng.view(rows))
+        if self._fail_range is not None:  # then the episode's leader failure time
+            lo, hi = self._fail_range
+            u = self.sim.rng.uniform((), rows)
+            self._fail_time[rows] = np.minimum(lo + (hi - lo) * u, hi)
+
+    @property
+    def leader_failure_time_s(self) -> np.ndarray | None:
+        """Each env's leader failure time of this episode (s), ``(num_envs,)`` (a copy; drawn
+        at reset when ``leader_failure_time`` is ``[lo, hi]``); None without failures."""
+        return None if self._fail_time is None else self._fail_time.copy()
 
     def leader_speed_now(self) -> np.ndarray:
         """The leader's mission speed v_1^d (m/s) of every env now, ``(num_envs,)``: its

@@ -65,10 +65,15 @@ follower's gate component is ignored, so a follower sends nothing unless it has 
 after a leader failure, when it always sends; the action space keeps its shape);
 ``broadcast_period_s`` (None = every step); ``collision_distance_m``
 (default 2 m), ``near_miss_distance_m`` (5 m, where the ``separation`` penalty starts),
-``terminate_on_collision`` (True); ``leader_failure_time`` (s, None = never),
-``leader_failure_mode`` (``"stop"`` | ``"silent"``), ``leader_timeout_s`` (the message age
-after which the lowest-numbered follower takes the lead; None, the default: ``max(10 s, 2.5 x``
-the leader's normal silence), 10 s for the paper's link; see :mod:`auv_envs.tasks.formation`);
+``terminate_on_collision`` (True; no reset starts two vehicles closer than
+``collision_distance_m``: start noise that would is redrawn, and a start that is too close
+without noise is refused, :class:`~auv_envs.core.simulator.Simulator`);
+``leader_failure_time`` (s: None = never, a number, or ``[lo, hi]``: drawn per episode
+uniformly in it, ``0 <= lo <= hi <= episode_length_s``, from the env's stream at reset after
+the mission profile), ``leader_failure_mode`` (``"stop"`` | ``"silent"``),
+``leader_timeout_s`` (the message age after which the lowest-numbered follower takes the
+lead; None, the default: ``max(10 s, 2.5 x`` the leader's normal silence), 10 s for the
+paper's link; see :mod:`auv_envs.tasks.formation`);
 ``max_cycles`` (the MPE convention: the exact number of steps until truncation, an integer
 >= 1; ``episode_length_s`` then reads ``max_cycles * dt_s``, so give one or the other);
 ``inspection_stops`` (points of interest where the leader slows or holds station) or
@@ -465,7 +470,8 @@ class FormationOptions(_TaskOptions):
     collision_distance_m: float = 2.0
     near_miss_distance_m: float = 5.0
     terminate_on_collision: bool = True
-    leader_failure_time: float | None = None
+    #: None (never), a time (s) or ``[lo, hi]`` (s): drawn per episode uniformly in it
+    leader_failure_time: float | tuple[float, float] | None = None
     leader_failure_mode: str = "stop"
     leader_timeout_s: float | None = None
     #: leader mission speed profile (mission data, known to the leader's policy only):
@@ -486,8 +492,7 @@ class FormationOptions(_TaskOptions):
                 "lossless link)"
             )
         check_range("collision_distance_m", self.collision_distance_m, 0.0, unit="m")
-        if self.leader_failure_time is not None:
-            check_range("leader_failure_time", self.leader_failure_time, 0.0, unit="s")
+        self._check_failure_time()
         check_choice("leader_failure_mode", self.leader_failure_mode, LEADER_FAILURE_MODES)
         self._resolve_leader_timeout()
         if self.leader_failure_time is not None:
@@ -557,6 +562,34 @@ class FormationOptions(_TaskOptions):
                 "from a live leader; None chooses max(10 s, 2.5 x that)"
             )
         object.__setattr__(self, "leader_timeout_s", timeout)
+
+    def _check_failure_time(self) -> None:
+        """``leader_failure_time``: None, a time >= 0 s, or ``[lo, hi]`` with ``0 <= lo <= hi
+        <= episode_length_s`` (stored as a tuple of floats)."""
+        t, name = self.leader_failure_time, "leader_failure_time"
+        if t is None:
+            return
+        if np.ndim(t) == 0 or isinstance(t, (str, bytes)):
+            object.__setattr__(self, name, check_range(name, t, 0.0, unit="s"))
+            return
+        if isinstance(t, Mapping) or np.ndim(t) != 1 or len(t) != 2:
+            raise OptionTypeError(
+                f"{name} must be None, a time in s or [lo, hi] (s, drawn per episode), got {t!r}"
+            )
+        length = self.episode_length_s
+        lo, hi = (
+            check_range(f"{name}[{i}]", v, 0.0, length, unit="s (episode_length_s)")
+            for i, v in enumerate(t)
+        )
+        if lo > hi:
+            raise ValueError(f"{name} = [lo, hi] needs lo <= hi (s), got {[lo, hi]}")
+        object.__setattr__(self, name, (lo, hi))
+
+    @property
+    def leader_failure_range_s(self) -> tuple[float, float] | None:
+        """``(lo, hi)`` (s) of a leader failure time drawn per episode, else None."""
+        t = self.leader_failure_time
+        return t if isinstance(t, tuple) else None
 
     def _check_failure_plan(self) -> None:
         """A leader failure must be survivable: someone to take over, and lanes that keep
