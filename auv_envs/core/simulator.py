@@ -137,7 +137,7 @@ START_REDRAWS = 16
 #: halvings of a row's start noise tried after the redraws (then it starts without noise)
 START_SHRINK_STEPS = 8
 #: most arc lengths per pipeline at which a drawn start arc length's slots are checked
-START_CHECK_POINTS = 4096
+START_CHECK_POINTS = 1024
 
 
 class Simulator:
@@ -252,7 +252,11 @@ class Simulator:
 
     # ------------------------------------------------------------------ reset
     def reset(self, seeds: np.ndarray | None = None, mask: np.ndarray | None = None) -> None:
-        """Reset the environments in ``mask`` (all when None); ``seeds`` re-key their streams."""
+        """Reset the environments in ``mask`` (all when None); ``seeds`` re-key their streams.
+
+        Draws per env, in order: the pipeline (several), the start noise, the start arc length
+        (when drawn), fresh start noise where the vehicles would start closer than
+        ``min_start_separation_m`` (class docstring), then the current's."""
         E, V = self.num_envs, self.n_vehicles
         mask = np.ones(E, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         if mask.shape != (E,):
