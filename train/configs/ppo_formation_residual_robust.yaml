@@ -7,15 +7,12 @@
 # direction in any direction (0.05 m/s, 0.2 rad about the means: nearly constant over 120 s),
 # and the leader makes random inspection stops (on average one per 100 m, 10-60 s at 0.2 m/s,
 # the analytic law's v_min) that its last message does not announce. One pipeline: the
-# analytic core flies the mission's pipeline. Leader failures have no random draw (one fixed
-# leader_failure_time for every sub-env), so none is trained: the correction rides on the
-# analytic law's takeover.
+# analytic core flies the mission's pipeline. No leader failures (leader_failure_time: [lo, hi]
+# would draw one per episode): the correction rides on the analytic law's takeover.
 # Budget: 300 s of wall time (max_wall_time_s) on the 2-core machine.
 # Measured (docs/learning.md, "Randomised residual followers"): 3 seeds, none better than the
-# tuned law, none shipped. Known flaw: with slots drawn anywhere along the pipe, 5 m of start
-# noise puts two vehicles within the 2 m collision distance in about one episode of eight
-# (validation seed 10000, test seed 50004: 0.8-0.9 m apart at reset), which fails at step 1
-# whatever the policy, and train.ship refuses the run for it.
+# tuned law, none shipped (those runs drew some starts within the collision distance, which the
+# reset now redraws).
 env:
   kind: formation_residual
   leader_variant: paper
