@@ -27,6 +27,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from baselines.env_options import RESIDUAL_BASE, check_env_options, split_residual
 
 __all__ = ["EVAL_INFO", "make_eval_task", "make_task", "make_train_env"]
@@ -50,21 +52,51 @@ def make_train_env(
     gate: Mapping[str, Any] | None = None,
     normalize_observation: bool = False,
     mirror_lanes: bool = False,
+    mixture: list[Mapping[str, Any]] | None = None,
 ):
     """The SB3 VecEnv of ``kind`` with ``num_envs`` sub-envs (scenarios for ``formation_shared``),
     seeded so that its first reset uses ``seed + i`` for sub-env (scenario) ``i``.
+
+    ``mixture`` (``env.mixture`` of a training config, :mod:`baselines.vec_mixture`): entries
+    ``{share, options}``, each a VecEnv of ``options`` updated by the entry's options with its
+    share of the ``num_envs``, side by side (:class:`baselines.vec_mixture.ConcatVecEnv`) under the
+    reward and observation normalisation.
 
     ``normalize_reward`` wraps it in SB3's ``VecNormalize(norm_obs=False, norm_reward=True,
     gamma=gamma)``: rewards divided by a running std of the discounted return (the episode
     statistics in the infos stay raw); ``normalize_observation`` also standardises the
     observations by their running mean and std (``norm_obs=True``)."""
-    options, residual = split_residual(kind, options)
-    base_kind = RESIDUAL_BASE.get(kind, kind)
     if kind == "leader_gate":
         from agents.learned_gate import GateSpec
 
         gate = GateSpec.from_mapping(gate)
-    venv = _base_train_env(base_kind, num_envs, options, leader_variant, gate)
+    if mixture is None:
+        venv = _one_train_env(kind, num_envs, options, leader_variant, gate, mirror_lanes)
+    else:
+        from baselines.vec_mixture import ConcatVecEnv, check_mixture, split_counts
+
+        entries = check_mixture(list(mixture))
+        counts = split_counts(num_envs, [e["share"] for e in entries])
+        parts = [
+            _one_train_env(
+                kind, n, {**options, **e["options"]}, leader_variant, gate, mirror_lanes
+            )  # fmt: skip
+            for n, e in zip(counts, entries, strict=True)
+        ]
+        venv = ConcatVecEnv(parts, np.cumsum([0] + counts[:-1]).tolist())
+    if normalize_reward or normalize_observation:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        venv = VecNormalize(venv, norm_obs=normalize_observation, norm_reward=normalize_reward,
+                            gamma=gamma)  # fmt: skip
+    venv.seed(seed)
+    return venv
+
+
+def _one_train_env(kind, num_envs, options, leader_variant, gate, mirror_lanes):
+    """One batched training VecEnv of ``kind`` (its residual and lane-mirroring wrappers)."""
+    options, residual = split_residual(kind, options)
+    venv = _base_train_env(RESIDUAL_BASE.get(kind, kind), num_envs, options, leader_variant, gate)
     if residual is not None:
         from agents.residual import make_residual_vec_env
 
@@ -73,12 +105,6 @@ def make_train_env(
         from agents.mirror import LaneMirrorVecEnv
 
         venv = LaneMirrorVecEnv(venv)
-    if normalize_reward or normalize_observation:
-        from stable_baselines3.common.vec_env import VecNormalize
-
-        venv = VecNormalize(venv, norm_obs=normalize_observation, norm_reward=normalize_reward,
-                            gamma=gamma)  # fmt: skip
-    venv.seed(seed)
     return venv
 
 

@@ -261,18 +261,26 @@ class EnvTermsCallback(BaseCallback):
 
     def __init__(self, venv):
         super().__init__(0)
-        self.task, self.agents = _task_and_agents(venv)
-        self.names = tuple(self.task.term_names)
-        inner = getattr(self.task, "inner", self.task)  # FormationFollowerTask wraps one
-        self.weights = np.asarray(getattr(self.task, "weights", inner.weights), dtype=float)
+        v = venv
+        while not hasattr(v, "venvs") and hasattr(v, "venv"):
+            v = v.venv
+        # an env.mixture (baselines.vec_mixture.ConcatVecEnv): every part's task
+        self.parts = [_task_and_agents(p) for p in getattr(v, "venvs", [venv])]
+        task = self.parts[0][0]
+        self.names = tuple(task.term_names)
+        inner = getattr(task, "inner", task)  # FormationFollowerTask wraps one
+        self.weights = np.asarray(getattr(task, "weights", inner.weights), dtype=float)
         self._sum = np.zeros(len(self.names))
         self._steps = 0
 
     def _on_step(self) -> bool:
-        terms = self.task.last_terms  # (E, V, n_terms), unweighted
-        if self.agents is not None:
-            terms = terms[:, self.agents]
-        self._sum += terms.reshape(-1, terms.shape[-1]).mean(axis=0)
+        rows = []
+        for task, agents in self.parts:
+            terms = task.last_terms  # (E, V, n_terms), unweighted
+            if agents is not None:
+                terms = terms[:, agents]
+            rows.append(terms.reshape(-1, terms.shape[-1]))
+        self._sum += np.concatenate(rows).mean(axis=0)
         self._steps += 1
         return True
 

@@ -13,6 +13,10 @@ Layout (see ``train/configs/*.yaml`` for commented examples)::
                                 # speed law
       mirror_lanes: false       # formation_shared only (agents.mirror): the shared network
                                 # sees the followers left of the leader reflected to the right
+      mixture: null             # [{share: 2, options: {channel: nanomodem}}, ...]: train on
+                                # several env configurations side by side, each entry's options
+                                # on top of env.options, its share of num_envs
+                                # (baselines.vec_mixture; evaluation flies env.options)
       gate: {formation_weight: 10, bits_weight: 1.0, max_interval_s: 5, variant: feedforward}
                                 # leader_gate only (agents.learned_gate): the learned transmit
                                 # gate's reward weights, heartbeat and the analytic speed law
@@ -127,7 +131,7 @@ ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "Leak
 TOP_KEYS = {"env", "algo", "total_timesteps", "num_envs", "seed", "device", "verbose", "eval"}
 TOP_KEYS |= {"normalize_reward", "torch_threads", "checkpoint_every_steps", "tensorboard"}
 TOP_KEYS |= {"normalize_observation", "max_wall_time_s", "pretrain"}
-ENV_KEYS = {"kind", "options", "leader_variant", "gate", "mirror_lanes"}
+ENV_KEYS = {"kind", "options", "leader_variant", "gate", "mirror_lanes", "mixture"}
 ALGO_KEYS = {"name", "policy", "hyperparameters", "policy_kwargs"}
 PRETRAIN_KEYS = set(PretrainSpec.__dataclass_fields__)
 EVAL_KEYS = {"episodes", "every_steps", "seed", "options", "select", "test_seed", "test_episodes"}
@@ -328,6 +332,18 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
         if env["mirror_lanes"] and kind != "formation_shared":
             raise ValueError("env.mirror_lanes applies to env.kind formation_shared only")
     check_env_options(kind, env["options"])
+    if env.get("mixture") is not None:
+        from baselines.vec_mixture import check_mixture
+
+        env["mixture"] = check_mixture(env["mixture"])
+        for k, entry in enumerate(env["mixture"]):
+            if "residual" in entry["options"]:
+                raise ValueError(
+                    f"env.mixture[{k}].options.residual: the residual composition is part of "
+                    f"the trained policy; set it in env.options.residual"
+                )
+            check_env_options(kind, {**env["options"], **entry["options"]},
+                              f"env.mixture[{k}].options")  # fmt: skip
     algo = as_mapping("algo", cfg["algo"])
     check_keys("algo", algo, ALGO_KEYS)
     if "name" not in algo:
@@ -383,7 +399,14 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
         )
     check_env_options(kind, {**env["options"], **ev["options"]}, "eval.options")
     out["eval"] = ev
+    if env.get("mixture") is not None and out["num_envs"] < len(env["mixture"]):
+        raise ValueError(
+            f"num_envs ({out['num_envs']}) must be at least the number of env.mixture entries "
+            f"({len(env['mixture'])})"
+        )
     if cfg.get("pretrain") is not None:
+        if env.get("mixture") is not None:
+            raise ValueError("pretrain: behaviour cloning flies one env, not an env.mixture")
         spec = PretrainSpec.from_mapping(cfg["pretrain"])
         spec.check_run(out)
         out["pretrain"] = spec.as_dict()

@@ -400,6 +400,7 @@ def _build_env(cfg: dict[str, Any], ckpt):
         gate=env.get("gate"),
         normalize_observation=cfg["normalize_observation"],
         mirror_lanes=bool(env.get("mirror_lanes", False)),
+        mixture=env.get("mixture"),
     )
     normalized = cfg["normalize_reward"] or cfg["normalize_observation"]
     if ckpt is not None and ckpt.vecnormalize is not None and normalized:
