@@ -248,7 +248,7 @@ class ILOSCore(AnalyticCore):
         """Normalised motion, the leading vehicle's gate and (learned mode) message, as
         :meth:`AnalyticCore.act` writes them."""
         am = self.action_map
-        out = np.empty((x.shape[0], am.dim))
+        out = np.zeros((x.shape[0], am.dim))  # a learned message's further values: 0
         out[:, : am.command_dim] = np.clip(am.to_normalised(cmd), -1.0, 1.0)
         if am.gate_index is not None:
             out[:, am.gate_index] = np.where(leading, 1.0, -1.0)

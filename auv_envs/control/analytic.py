@@ -17,11 +17,16 @@ with a mission speed profile (the formation's ``inspection_stops`` /
 (``task.leader_speed_now()``, mission data known to the leader only) and flies it, while the
 followers keep the nominal v_1^d. Between receptions a follower predicts
 ``s_1 = s_1(t_rx) + v_1^d * age``
-(``age`` = time since reception). Before its first reception (``never`` flag of the leader's
-message set) it assumes the leader is exactly where its own slot puts it: it maps its own
-virtual target onto the pipeline, ``sigma_n(s) = s + d (psi_F(s) - psi_F1(0))`` (its generalised
-along-path length, the inverse of ``g_n``; ``psi_F(s)`` is its lane's tangent angle, equal to the
-pipeline's at ``sigma_n``), and takes ``s_1 = sigma_n + l0``, so ``Delta s = 0``; it then flies
+(``age`` = time since reception; since sending on a timestamped channel). A richer message
+(:mod:`auv_envs.core.messages`) refines it: ``s_1(t_rx) + rate * age`` with the received rate
+(``"arc_length_rate"``), and ``s_1(t_rx) + min(v_1^d age, max(next_stop - s_1(t_rx), 0))``
+with the leader's next planned stop (``"next_stop"``); a learned message's first value is
+decoded as s_1 / arc_scale_m, its further values are sent as 0. Before its first reception
+(``never`` flag of the leader's message set) it assumes the leader is exactly where its own
+slot puts it: it maps its own virtual target onto the pipeline,
+``sigma_n(s) = s + d (psi_F(s) - psi_F1(0))`` (its generalised along-path length, the
+inverse of ``g_n``; ``psi_F(s)`` is its lane's tangent angle, equal to the pipeline's at
+``sigma_n``), and takes ``s_1 = sigma_n + l0``, so ``Delta s = 0``; it then flies
 its lane at the mission speed with the feed-forward law, ``v_n^d = (1 - d c_c1(sigma_n)) v_1^d``
 (``d`` positive left, ``c_c1`` positive for a left turn: the inner lane is shorter), whichever
 variant is selected (the paper assumes continuous reception and has no fallback); the speed-rate
@@ -101,6 +106,7 @@ from auv_envs.control.path_following import integrate_current_estimate
 from auv_envs.core.frenet import speed_and_sideslip
 from auv_envs.core.geometry import PathBank, PathTable, offset_table
 from auv_envs.core.message_age import AGE_BOUND, AGE_SCALE
+from auv_envs.core.messages import predicted_s1
 from auv_envs.core.mission import controller_speed_limit, peak_mission_speed
 from auv_envs.core.pipelines import make_pipeline
 from auv_envs.core.vehicles import make_model
@@ -259,6 +265,12 @@ class AnalyticCore:
         self._msg = layout.shared_start if layout.shared and self.n_vehicles > 1 else None
         # learned mode: the message is s / arc_scale; arc_length mode: sigma / arc_scale
         self._msg_scale = layout.arc_scale_m
+        #: the message's fields; the scale of the second one where the prediction uses it
+        self._fields = getattr(layout, "message_fields", ("s_1",))
+        use = self._msg is not None and len(self._fields) > 1
+        use = use and self._fields[1] in ("s_1_rate", "next_stop")
+        self._extra_scale = float(layout.scale[layout.extra_slot(0, 1)]) if use else None
+        self._last_extra = None
         self._s_col = ix["s"]
         self._heading_cols = [ix["sin_psi"], ix["cos_psi"]]
 
@@ -470,7 +482,8 @@ class AnalyticCore:
             slot = self.own_sigma(s, who, pipe) + self.l0[who]  # Delta s = 0 by construction
             # s_1 the controller expects: the leading vehicle's generalised along-path length
             # predicted to now, shifted by its own l0 so that g_n(s_1 - l0_n) is n's slot
-            heard = value + self.leader_speed * age + self.l0[lead]
+            heard = predicted_s1(self._fields, value, self._last_extra, age,
+                                 self.leader_speed) + self.l0[lead]  # fmt: skip
             leader_s = np.where(fallback, slot, heard)
             leader_s = np.where(who == 0, s, leader_s)  # the leader's row ignores it
         else:
@@ -507,7 +520,7 @@ class AnalyticCore:
         as alive."""
         n = x.shape[0]
         lead = who.copy()
-        value, age = np.zeros(n), np.zeros(n)
+        value, age, extra = np.zeros(n), np.zeros(n), np.zeros(n)
         never = np.zeros(n, dtype=bool)
         found = np.zeros(n, dtype=bool)
         for k in range(self.n_vehicles - 1):  # lower-numbered vehicle k sits in message slot k
@@ -521,7 +534,11 @@ class AnalyticCore:
             alive = (a_k < self.leader_timeout_s) | (n_k & (k > 0))
             take = ~found & (k < who) & alive
             lead[take], value[take], age[take], never[take] = k, v_k[take], a_k[take], n_k[take]
+            if self._extra_scale is not None:
+                col = self.layout.extra_slot(k, 1)
+                extra[take] = x[take, col] * self._extra_scale
             found |= take
+        self._last_extra = extra if self._extra_scale is not None else None
         return lead, value, age, never
 
     def delta_s(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:
@@ -566,7 +583,7 @@ class AnalyticCore:
             own = integrate_current_estimate(own, rate[rows, who], self.dt_s, self.current_gains)
             self.current_estimate[np.repeat(np.arange(E), K), who] = own
         am = self.action_map
-        out = np.empty((E * K, am.dim))
+        out = np.zeros((E * K, am.dim))  # a learned message's further values: 0
         out[:, : am.command_dim] = np.clip(am.to_normalised(cmd), -1.0, 1.0)
         if am.gate_index is not None:  # the leading vehicle broadcasts, the others listen
             out[:, am.gate_index] = np.where(leading, 1.0, -1.0)

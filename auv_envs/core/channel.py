@@ -102,6 +102,18 @@ last_tx_time_s``; without it a receiver only knows when the message arrived
 (``last_rx_time_s``). The channel keeps both times either way; the observation
 (:mod:`auv_envs.tasks.observations`) exposes the one the receiver can know.
 
+**Messages of several values** (``message_fields = M > 1``): a message carries ``M`` values,
+each encoded with ``message_bits`` bits (field ``m`` over its own uniform range
+:attr:`AcousticChannel.field_min` / ``field_max``, which field 0 shares with the channel's
+``[value_min, value_max]``); the packet holds all of them (``packet_bits``). Field 0 travels
+through the step above (the compiled steps included, unchanged); the other fields ride with
+it: the channel keeps the decoded fields of each sender's last ``FIELD_HISTORY`` packets keyed
+by their sending time, and when a packet is delivered the receiver decodes the fields of the
+packet with that sending time (``last_tx_time_s``), into ``last_fields`` ``(E, S, R, M)``
+(``last_fields[..., 0] == last_value``). A delivered packet whose fields have left the history
+(more than ``FIELD_HISTORY`` newer sends of its sender still in flight, far beyond any
+range of a formation) raises ``RuntimeError`` rather than decode wrong values.
+
 Reading the receiver side: ``last_value[e, s, r]`` is the latest value receiver ``r`` of env ``e``
 has decoded from sender ``s`` (``no_message_value``, NaN by default, if ``last_rx_time_s`` is
 ``-inf``); :meth:`AcousticChannel.received` returns the ``(num_envs, S)`` slice seen by one
@@ -133,6 +145,7 @@ from auv_envs.core.channel_links import (
     noise_level_db,
     packet_success_probability,
     quantize,
+    quantize_fields,
     snr_db,
     transmission_loss_db,
 )
@@ -155,6 +168,7 @@ __all__ = [
     "noise_level_db",
     "packet_success_probability",
     "quantize",
+    "quantize_fields",
     "refill_tokens",
     "snr_db",
     "tdma_may_start",
@@ -165,6 +179,10 @@ __all__ = [
 # ---------------------------------------------------------------------------------------------
 # Stateful batched channel
 # ---------------------------------------------------------------------------------------------
+
+
+#: packets per sender whose fields the channel keeps for delivery (messages of several values)
+FIELD_HISTORY = 64
 
 
 class AcousticChannel:
@@ -186,6 +204,8 @@ class AcousticChannel:
         last_value: latest decoded value of S at R (``no_message_value`` if never).
         last_rx_time_s: arrival (decoding) time of that message (-inf if never).
         last_tx_time_s: sending time of that message (-inf if never).
+        last_fields: ``(E, S, R, M)`` every value of that message (kept when ``message_fields
+            = M > 1``; ``last_fields[..., 0]`` is then ``last_value``).
         delivered: a message was delivered during the last step.
         delivered_count, lost_count, overwritten_count, collided_count,
         half_duplex_lost_count, blackout_lost_count: cumulative since reset.
@@ -250,9 +270,34 @@ class AcousticChannel:
         self.inflight_rx_end_s = np.empty(q)
         self.inflight_occupied = np.empty(q, dtype=bool)
         self.inflight_decodable = np.empty(q, dtype=bool)
+        #: values per message and, per field, the range of the uniform quantiser (field 0: the
+        #: channel's own; see the module docstring)
+        self.n_fields = int(config.message_fields)
+        m = self.n_fields
+        self.field_min = np.full(m, float(config.value_min))
+        self.field_max = np.full(m, float(config.value_max))
+        self.last_fields = np.empty((e, v, v, m))
+        d = FIELD_HISTORY if m > 1 else 0
+        self._sent_time = np.empty((e, v, d))
+        self._sent_fields = np.empty((e, v, d, m))
+        self._sent_next = np.zeros((e, v), dtype=np.intp)
         #: use the compiled step (same semantics, in place) when Numba is installed
         self.use_kernel = True
         self.reset(None)
+
+    def set_field_ranges(self, value_min, value_max) -> None:
+        """The uniform quantiser's range of every field (``(M,)`` each; field 0 must keep the
+        channel's ``[value_min, value_max]``, which its compiled step uses)."""
+        lo = np.asarray(value_min, dtype=np.float64).reshape(-1)
+        hi = np.asarray(value_max, dtype=np.float64).reshape(-1)
+        cfg = self.config
+        if lo.shape != (self.n_fields,) or hi.shape != (self.n_fields,):
+            raise ValueError(f"field ranges must have {self.n_fields} entries (message_fields)")
+        if lo[0] != cfg.value_min or hi[0] != cfg.value_max:
+            raise ValueError("field 0 keeps the channel's [value_min, value_max]")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+            raise ValueError(f"field ranges must be finite with max > min, got {lo}, {hi}")
+        self.field_min, self.field_max = lo, hi
 
     # -- state management ---------------------------------------------------------------------
 
@@ -285,6 +330,10 @@ class AcousticChannel:
         self.inflight_tx_time_s[m] = -np.inf
         self.inflight_rx_start_s[m] = np.inf
         self.inflight_rx_end_s[m] = np.inf
+        self.last_fields[m] = self.no_message_value
+        self._sent_time[m] = np.nan
+        self._sent_fields[m] = 0.0
+        self._sent_next[m] = 0
 
     # -- step ---------------------------------------------------------------------------------
 
@@ -304,7 +353,8 @@ class AcousticChannel:
             dt_s: step length, s (> 0).
             positions: vehicle positions ``(E, V, 3)`` (x, y, z) in m at time ``t_s``.
             transmit: ``(E, V)`` bool, which vehicles want to broadcast now.
-            values: ``(E, V)`` float, the value each vehicle would send.
+            values: ``(E, V)`` float, the value each vehicle would send, or ``(E, V, M)``: its
+                ``M = message_fields`` values (required when ``M > 1``).
             rng: generator for the per-link loss draws (one ``(E, S, R)`` uniform draw per step
                 with ``"bernoulli"`` / ``"snr"``, ``(E, S, R, 2)`` with ``"gilbert_elliott"``,
                 none with ``"none"``, regardless of who transmits; see the module docstring).
@@ -312,6 +362,40 @@ class AcousticChannel:
         if not dt_s > 0.0:
             raise ValueError(f"AcousticChannel.step dt_s must be > 0 s, got {dt_s!r}")
         t = np.broadcast_to(np.asarray(t_s, dtype=np.float64), (self.num_envs,))
+        if self.n_fields > 1:
+            fields = np.asarray(values, dtype=np.float64)
+            if fields.shape != (self.num_envs, self.n_vehicles, self.n_fields):
+                raise ValueError(
+                    f"values must be (num_envs, n_vehicles, message_fields) = "
+                    f"{(self.num_envs, self.n_vehicles, self.n_fields)}, got {fields.shape}"
+                )
+            self._step_one(t, dt_s, positions, transmit, fields[..., 0], rng)
+            self._carry_fields(t, fields)
+            return
+        self._step_one(t, dt_s, positions, transmit, values, rng)
+
+    def _carry_fields(self, t: np.ndarray, fields: np.ndarray) -> None:
+        """Record the fields of the packets sent this step; decode those of the delivered ones
+        (see "Messages of several values" in the module docstring)."""
+        decoded = quantize_fields(fields, self.config, self.field_min, self.field_max)
+        e, v = np.nonzero(self.bits_sent > 0.0)
+        k = self._sent_next[e, v]
+        self._sent_time[e, v, k] = t[e]
+        self._sent_fields[e, v, k] = decoded[e, v]
+        self._sent_next[e, v] = (k + 1) % FIELD_HISTORY
+        de, ds, dr = np.nonzero(self.delivered)
+        if de.size == 0:
+            return
+        match = self._sent_time[de, ds] == self.last_tx_time_s[de, ds, dr][:, None]
+        if not match.any(axis=-1).all():
+            raise RuntimeError(
+                "a delivered packet's fields have left the channel's history (FIELD_HISTORY "
+                "newer packets of its sender in flight)"
+            )
+        self.last_fields[de, ds, dr] = self._sent_fields[de, ds, match.argmax(axis=-1)]
+
+    def _step_one(self, t, dt_s, positions, transmit, values, rng) -> None:
+        """The step of the first field (every field of a one-value message)."""
         if self.config.tdma_slot_s is not None:
             transmit = self._schedule(t, np.asarray(transmit, dtype=bool))
         if self.airtime_mode and _airtime_kernel is not None and self.use_kernel:

@@ -82,6 +82,13 @@ class ChannelConfig:
             range / sound speed (only with ``tdma_slot_s``).
         timestamped: every message carries its sending time in ``timestamp_bits`` extra bits.
         timestamp_bits: size of that timestamp (bit), integer >= 1.
+        message_fields: values per message (integer >= 1), each encoded with ``message_bits``
+            bits by ``quantization`` (a message mode of several values: ``s_1`` and its rate,
+            a learned message of ``k`` values); the payload is ``message_fields *
+            message_bits``.
+        max_packet_bits: ``None`` (no limit) or the most bits one packet may hold before frame
+            padding, ``header_bits + payload (+ timestamp_bits)`` (integer >= 1): the modem's
+            largest packet (the presets: one frame); a larger packet raises ``ValueError``.
     """
 
     message_bits: int = 32
@@ -115,6 +122,8 @@ class ChannelConfig:
     tdma_guard_s: float = 0.0
     timestamped: bool = False
     timestamp_bits: int = 32
+    message_fields: int = 1
+    max_packet_bits: int | None = None
 
     def __post_init__(self) -> None:
         coerce_fields(self)  # strict types: a str, a bool or a list where a number is meant
@@ -146,6 +155,19 @@ class ChannelConfig:
             _fail("timestamp_bits", "an integer >= 1 bit", self.timestamp_bits)
         if self.frame_bits is not None and self.frame_bits < 1:
             _fail("frame_bits", "None or an integer >= 1 bit", self.frame_bits)
+        if self.message_fields < 1:
+            _fail("message_fields", "an integer >= 1 (values per message)", self.message_fields)
+        cap = self.max_packet_bits
+        if cap is not None and cap < 1:
+            _fail("max_packet_bits", "None or an integer >= 1 bit", cap)
+        if cap is not None and self.raw_packet_bits > cap:
+            ts = f" + timestamp {self.timestamp_bits}" if self.timestamped else ""
+            raise ValueError(
+                f"the packet does not fit the modem: header {self.header_bits} + "
+                f"{self.message_fields} value(s) x {self.message_bits} bit{ts} = "
+                f"{self.raw_packet_bits} bit > ChannelConfig.max_packet_bits ({cap} bit); send "
+                "fewer values (message_mode, message_size) or fewer message_bits"
+            )
 
     def _validate_budget(self) -> None:
         if not (math.isfinite(self.bandwidth_bps) and self.bandwidth_bps > 0.0):
@@ -220,11 +242,20 @@ class ChannelConfig:
             )
 
     @property
+    def payload_bits(self) -> int:
+        """Bits of a message's values, ``message_fields * message_bits`` (bit)."""
+        return self.message_fields * self.message_bits
+
+    @property
+    def raw_packet_bits(self) -> int:
+        """Header + payload (+ timestamp) before frame padding (bit)."""
+        raw = self.header_bits + self.payload_bits
+        return raw + self.timestamp_bits if self.timestamped else raw
+
+    @property
     def packet_bits(self) -> int:
         """Bits of one packet: header + payload (+ timestamp), padded to whole frames (bit)."""
-        raw = self.header_bits + self.message_bits
-        if self.timestamped:
-            raw += self.timestamp_bits
+        raw = self.raw_packet_bits
         if self.frame_bits is None:
             return raw
         return -(-raw // self.frame_bits) * self.frame_bits

@@ -34,6 +34,24 @@ def quantize(values: np.ndarray, config: ChannelConfig) -> np.ndarray:
     return np.clip(lo + code * step, lo, hi)
 
 
+def quantize_fields(
+    values: np.ndarray, config: ChannelConfig, value_min: np.ndarray, value_max: np.ndarray
+) -> np.ndarray:
+    """:func:`quantize` of every field of ``values (..., M)``, field ``m`` over its own range
+    ``[value_min[m], value_max[m]]`` with ``"uniform"`` (each field has ``message_bits`` bits;
+    the float quantisations ignore the ranges). Field ``m`` equals ``quantize`` of it with a
+    config whose range is the field's, bit for bit. Returns float64."""
+    x = np.asarray(values, dtype=np.float64)
+    if config.quantization != "uniform":
+        return quantize(x, config)
+    lo = np.asarray(value_min, dtype=np.float64)
+    hi = np.asarray(value_max, dtype=np.float64)
+    n_steps = float(2**config.message_bits - 1)
+    step = (hi - lo) / n_steps
+    code = np.rint((np.clip(x, lo, hi) - lo) / step)
+    return np.clip(lo + code * step, lo, hi)
+
+
 def transmission_loss_db(range_m: np.ndarray, absorption_db_per_km: float) -> np.ndarray:
     """Transmission loss TL = 20 log10(max(r, 1 m)) + alpha r / 1000 (dB), r in m."""
     r = np.asarray(range_m, dtype=np.float64)

@@ -195,6 +195,7 @@ def _modem(figures: ModemFigures, **extra: Any) -> Callable[[float, int], dict[s
             "quantization": quantization_for(message_bits),
             "bit_rate_bps": figures.bit_rate_bps,
             "frame_bits": figures.packet_bits,
+            "max_packet_bits": figures.packet_bits,
             "preamble_s": figures.preamble_s,
             "half_duplex": True,
             "collisions": True,

@@ -12,7 +12,9 @@ index  component                   physical meaning
                                    underactuated: ``[tau_u, delta_r]`` onto ``+-max_tau_u``
                                    and ``+-max_rudder_rad``.
 next   transmit gate (optional)    broadcast this step when ``> 0`` (formation, ``transmit_gate``)
-next   message (optional)          the broadcast value itself, in ``[-1, 1]`` (``"learned"`` mode)
+next   message (optional)          the broadcast values themselves, in ``[-1, 1]`` (``"learned"``
+                                   mode: ``message_size`` components, ``message``,
+                                   ``message_1``, ...)
 =====  ==========================  ===========================================================
 
 The map of a motion component is ``c = centre + a * half_range`` with ``centre = (low + high)/2``
@@ -80,11 +82,16 @@ class ActionMap:
     Args:
         model: the vehicle model (its ``command_low`` / ``command_high`` are the limits).
         transmit_gate: add a transmit-gate component.
-        learned_message: add a message component.
+        learned_message: add the message components.
+        message_size: how many (``message_index`` is the first, ``message_size`` of them).
     """
 
     def __init__(
-        self, model: VehicleModel, transmit_gate: bool = False, learned_message: bool = False
+        self,
+        model: VehicleModel,
+        transmit_gate: bool = False,
+        learned_message: bool = False,
+        message_size: int = 1,
     ):
         self.command_dim = model.command_dim
         low = np.asarray(model.command_low, dtype=float)
@@ -94,12 +101,14 @@ class ActionMap:
         self.names = list(model.command_names)
         self.gate_index = None
         self.message_index = None
+        self.message_size = int(message_size) if learned_message else 0
         if transmit_gate:
             self.gate_index = len(self.names)
             self.names.append("transmit_gate")
         if learned_message:
             self.message_index = len(self.names)
             self.names.append("message")
+            self.names += [f"message_{k}" for k in range(1, self.message_size)]
         self.names = tuple(self.names)
         self.dim = len(self.names)
 

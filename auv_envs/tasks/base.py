@@ -127,7 +127,12 @@ class BaseTask:
     _fused: FusedStep | bool | None = None
 
     def __init__(
-        self, options, num_envs: int = 1, transmit_gate: bool = False, learned_message: bool = False
+        self,
+        options,
+        num_envs: int = 1,
+        transmit_gate: bool = False,
+        learned_message: bool = False,
+        message_fields: tuple[str, ...] = ("s_1",),
     ):
         self.options = options
         self.sim = Simulator(options.sim, num_envs)
@@ -142,8 +147,11 @@ class BaseTask:
             self.shared_observation,
             learned_message,
             options.fine_error_scale_m,
+            message_fields,
         )
-        self.action_map = ActionMap(self.sim.model, transmit_gate, learned_message)
+        self.action_map = ActionMap(
+            self.sim.model, transmit_gate, learned_message, len(message_fields)
+        )
         self.obs_dim, self.act_dim = self.layout.dim, self.action_map.dim
         self.term_names = options.reward_weights.term_names()
         self.weights = options.reward_weights.vector()

@@ -12,7 +12,11 @@ obeyed), and only at the steps allowed by
 ``broadcast_period_s`` (every step by default; ``1.0``: once per second, at t = 0, 1, 2, ... s).
 The channel then charges the sender's token bucket (a request over budget is not sent), applies
 the loss model and the range delay. The message carries the sender's generalised along-path
-length (``"arc_length"``) or its message action (``"learned"``).
+length (``"arc_length"``), with its rate, its send time or the leader's next planned stop
+(``"arc_length_rate"``, ``"arc_length_timestamp"``, ``"next_stop"``), or its message action
+components (``"learned"``): :mod:`auv_envs.core.messages`. A message of several values is one
+packet of the channel (``ChannelConfig.message_fields``); its task steps stage by stage (the
+fused step carries one value per packet), with the same values.
 
 Formation error of follower n: ``Delta s_n = g_n(s_1 - l0_n) - s_n`` with the *true* leader arc
 length ``s_1`` and ``g_n(sigma) = sigma - d_n (psi_F(sigma) - psi_F(0))`` on the pipeline; its
@@ -48,6 +52,7 @@ from __future__ import annotations
 import numpy as np
 
 from auv_envs.core import state as st
+from auv_envs.core.messages import HAND_MADE, field_ranges, next_stop_m
 from auv_envs.core.mission import MissionProfile, check_fleet_headroom, peak_mission_speed
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.base import BaseTask
@@ -71,7 +76,15 @@ class FormationTask(BaseTask):
             num_envs,
             transmit_gate=options.transmit_gate,
             learned_message=options.message_mode == "learned",
+            message_fields=options.message_fields,
         )
+        #: the fields of one message (:mod:`auv_envs.core.messages`)
+        self.message_fields = options.message_fields
+        self._hand_fields = options.message_mode in HAND_MADE and len(self.message_fields) > 1
+        ch = self.sim.channel
+        if ch.n_fields > 1:
+            ch.set_field_ranges(*field_ranges(self.message_fields, ch.config.value_min,
+                                              ch.config.value_max))  # fmt: skip
         V = self.n_agents
         self._period = options.broadcast_period_steps
         self._leader_only = np.zeros((self.num_envs, V), dtype=bool)
@@ -143,8 +156,33 @@ class FormationTask(BaseTask):
             tx &= (self.sim.step_count % self._period == 0)[:, None]
         if self._fail_time is not None:
             tx &= ~self.failed
-        message = a[..., self._msg] if self._msg is not None else None
+        if self._msg is None:
+            message = self.message_values() if self._hand_fields else None
+        elif self.action_map.message_size > 1:
+            message = a[..., self._msg : self._msg + self.action_map.message_size]
+        else:
+            message = a[..., self._msg]
         return tx, message
+
+    def message_values(self) -> np.ndarray:
+        """``(num_envs, n_agents, M)`` the values every vehicle's message would carry now, in
+        the fields of :attr:`message_fields` (SI units, before quantisation; a hand-made
+        mode's, from the state: :mod:`auv_envs.core.messages`). The leading vehicle's policy
+        may read it (it is its own state and mission plan)."""
+        o = self.sim.observables()
+        out = np.empty(o.sigma.shape + (len(self.message_fields),))
+        out[..., 0] = o.sigma
+        for i, name in enumerate(self.message_fields[1:], start=1):
+            if name == "s_1_rate":
+                out[..., i] = o.s_dot * (1.0 + self._d * o.curvature)
+            elif name == "next_stop":
+                end = self.sim.pipeline_bank.lengths[self.sim.pipeline_index]
+                out[..., i] = end[:, None]
+                out[:, 0, i] = next_stop_m(o.sigma[:, 0], self.sim.time_s, self.mission,
+                                           self.leader_speed, end)  # fmt: skip
+            else:
+                raise ValueError(f"no hand-made value for message field {name!r}")
+        return out
 
     def _before_sim(self, command: np.ndarray) -> np.ndarray:
         if self._fail_time is None:

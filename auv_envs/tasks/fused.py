@@ -379,6 +379,8 @@ def fused_unsupported_reason(task) -> str | None:
         return "the NumPy backend"
     if sim.channel is not None and not sim.channel.use_kernel:
         return "the channel's NumPy path (use_kernel off)"
+    if sim.channel is not None and sim.channel.n_fields > 1:
+        return "a message of several values (the fused step carries one per packet)"
     hook = type(task)._after_sim
     if getattr(hook, "__module__", None) not in _OWN_HOOK_MODULES:  # the kernel does its own
         return f"a task's own _after_sim hook ({getattr(hook, '__qualname__', hook)!s})"

@@ -94,6 +94,7 @@ import numpy as np
 from auv_envs.core import state as st
 from auv_envs.core.frenet import wrap_angle  # noqa: F401  (re-exported for policies)
 from auv_envs.core.message_age import AGE_BOUND, AGE_SCALE
+from auv_envs.core.messages import obs_scale, predicted_s1
 from auv_envs.core.simulator import Simulator, observables_of
 from auv_envs.tasks import kernels as tk
 
@@ -175,6 +176,8 @@ class ObservationLayout:
         shared: append the formation's shared part.
         learned_message: the message values are raw action values (no arc-length scaling).
         fine_error_scale_m: append the fine error features at this scale (m); None: none.
+        message_fields: the fields of one message (:mod:`auv_envs.core.messages`); every
+            field after the first adds ``msg_<k>_<field>`` per other agent, after the lane.
     """
 
     def __init__(
@@ -185,6 +188,7 @@ class ObservationLayout:
         shared: bool,
         learned_message: bool = False,
         fine_error_scale_m: float | None = None,
+        message_fields: tuple[str, ...] = ("s_1",),
     ):
         cfg = sim.config
         V = sim.n_vehicles
@@ -248,6 +252,18 @@ class ObservationLayout:
             high += [1.0, 1.0]
             lane = np.stack([sim.lateral_offsets, sim.along_track_offsets], -1)
             self._lane = lane / self.lane_scale_m  # (V, 2)
+        #: the message's fields, and the first column of the extra fields' block
+        self.message_fields = tuple(message_fields)
+        self.extra_start = len(names)
+        extra = self.message_fields[1:] if shared and V > 1 else ()
+        for k in range(V - 1 if extra else 0):
+            for f in extra:
+                sc, bound = obs_scale(f, self.arc_scale_m)
+                names.append(f"msg_{k}_{f}")
+                scales.append(sc)
+                low.append(-bound)
+                high.append(bound)
+        self._n_extra = len(extra)
         self.fine_error_scale_m = fine_error_scale_m
         self._fine_start = len(names)
         self._gap = False
@@ -278,6 +294,26 @@ class ObservationLayout:
             self._others_c = np.ascontiguousarray(self.others)
             self._lane_c = np.ascontiguousarray(self._lane)
         self._low_own, self._high_own = self.low[: self.own_dim], self.high[: self.own_dim]
+
+    def extra_slot(self, k: int, field: int) -> int:
+        """Observation index of field ``field`` (>= 1) of message slot ``k``."""
+        return self.extra_start + k * self._n_extra + field - 1
+
+    def _add_extra(self, out: np.ndarray, sim: Simulator, rows=None) -> np.ndarray:
+        """Write the extra fields' block of ``out (E, V, ...)`` (receivers' decoded values /
+        scale, clipped; 0 where nothing was received)."""
+        if not self._n_extra:
+            return out
+        ch = sim.channel
+        sel = slice(None) if rows is None else rows
+        val = ch.last_fields[sel][:, self._snd, self._rcv, 1:]  # (E, V, V-1, M-1)
+        never = (_age_reference_s(ch)[sel][:, self._snd, self._rcv] == -np.inf)[..., None]
+        a, b = self.extra_start, self.extra_start + (self.n_agents - 1) * self._n_extra
+        sc = self.scale[a:b].reshape(self.n_agents - 1, self._n_extra)
+        x = np.where(never, 0.0, np.clip(val / sc, self.low[a:b].reshape(sc.shape),
+                                         self.high[a:b].reshape(sc.shape)))  # fmt: skip
+        out[..., a:b] = x.reshape(x.shape[0], self.n_agents, -1)
+        return out
 
     def message_slot(self, receiver: int, sender: int) -> int:
         """Observation index of ``msg_k`` holding what ``receiver`` got from ``sender``."""
@@ -323,7 +359,10 @@ class ObservationLayout:
         ref = _age_reference_s(ch)[sel, 0, :]  # (E, V) from the leader to every receiver
         never = ref == -np.inf
         age = sim.time_s[sel, None] - np.where(never, 0.0, ref)
-        g = ch.last_value[sel, 0, :] + self.leader_speed * age - sim.along_track_offsets - o.sigma
+        extra = ch.last_fields[sel, 0, :, 1] if self._n_extra else None
+        s1 = predicted_s1(self.message_fields, ch.last_value[sel, 0, :], extra, age,
+                          self.leader_speed)  # fmt: skip
+        g = s1 - sim.along_track_offsets - o.sigma
         g = np.where(never, 0.0, g)
         g[:, 0] = 0.0
         return g
@@ -361,7 +400,12 @@ class ObservationLayout:
         np.clip(own, self._low_own, self._high_own, out=own)
         if not self.shared:
             return own
-        return np.concatenate([own, self._shared(sim)], axis=-1)
+        base = np.concatenate([own, self._shared(sim)], axis=-1)
+        if not self._n_extra:
+            return base
+        out = np.zeros(base.shape[:-1] + (self._fine_start,))
+        out[..., : base.shape[-1]] = base
+        return self._add_extra(out, sim)
 
     def _build_compiled(self, sim: Simulator, rows=None, ob=None) -> np.ndarray:
         V = sim.n_vehicles
@@ -390,6 +434,7 @@ class ObservationLayout:
                     ref, val, t, self._others_c, float(self.message_scale), AGE_SCALE,
                     AGE_BOUND, self._lane_c, self.own_dim, out,
                 )  # fmt: skip
+                self._add_extra(out, sim, rows)
         return out
 
     def _shared(self, sim: Simulator) -> np.ndarray:

@@ -58,7 +58,11 @@ Formation keywords: ``n_followers``; ``lateral_offsets_m``, ``altitudes_m``,
 ``ChannelConfig`` fields overriding :func:`default_channel` (or a preset, with ``"preset":
 NAME``), or a ``ChannelConfig``; see
 :mod:`auv_envs.core.modem`; the default is :func:`default_channel`, the paper's scenario with
-range delay); ``message_mode`` (``"arc_length"`` | ``"learned"``);
+range delay); ``message_mode`` (``"arc_length"`` | ``"arc_length_rate"`` |
+``"arc_length_timestamp"`` | ``"next_stop"`` | ``"learned"``: :mod:`auv_envs.core.messages`),
+``message_size`` (values of a learned message, 1 to 16; the channel's ``message_fields``
+follows the mode and the size, and ``"arc_length_timestamp"`` turns the channel's
+``timestamped`` on);
 ``transmit_gate`` (bool); ``follower_transmit`` (bool, default True in ``formation_v0`` and
 ``FormationFollower-v0``, False in the training configs' follower env kinds: with False every
 follower's gate component is ignored, so a follower sends nothing unless it has taken the lead
@@ -92,6 +96,7 @@ import numpy as np
 
 from auv_envs.core.channel import ChannelConfig
 from auv_envs.core.config import MAX_DT_S, PAPER_INITIAL_POSITIONS_M, SimConfig, StartConfig
+from auv_envs.core.messages import MESSAGE_MODES, field_names
 from auv_envs.core.mission import SpeedProfileSpec, speed_profile_spec
 from auv_envs.core.modem import channel_config_from_spec, quantization_for
 from auv_envs.core.pipelines import BUILTIN_NAMES
@@ -114,7 +119,7 @@ __all__ = [
     "default_channel",
 ]
 
-MESSAGE_MODES = ("arc_length", "learned")
+MAX_MESSAGE_SIZE = 16
 LEADER_FAILURE_MODES = ("stop", "silent")
 DEFAULT_PREVIEW_M = (5.0, 10.0, 20.0, 40.0)
 #: options that change only what agents observe, never the simulated episode: a trained model's
@@ -139,15 +144,33 @@ SINGLE_START = StartConfig(
 BUDGET_HEADROOM = 1.25
 
 
-def default_channel(dt_s: float, message_bits: int = 32) -> ChannelConfig:
+def default_channel(
+    dt_s: float, message_bits: int = 32, message_fields: int = 1, timestamped: bool = False
+) -> ChannelConfig:
     """The formation's default channel: float32 messages, range delay at 1500 m/s, no loss, and
-    a budget ``1.25 * message_bits / dt_s`` (400 bit/s at dt = 0.1 s) so that the paper's
-    continuous broadcast (one message per step) always fits."""
-    return ChannelConfig(
+    a budget ``1.25 * packet_bits / dt_s`` (400 bit/s at dt = 0.1 s for the paper's one 32-bit
+    value) so that the paper's continuous broadcast (one message per step) always fits;
+    ``message_fields`` values per message and ``timestamped`` as the message mode needs."""
+    cfg = ChannelConfig(
         message_bits=message_bits,
         quantization="float32",
-        bandwidth_bps=BUDGET_HEADROOM * message_bits / dt_s,
+        message_fields=message_fields,
+        timestamped=timestamped,
     )
+    return dataclasses.replace(cfg, bandwidth_bps=BUDGET_HEADROOM * cfg.packet_bits / dt_s)
+
+
+def _packet_keys(mode: Any, size: Any) -> dict[str, Any]:
+    """The channel fields a message mode sets (``message_fields``, ``timestamped``); an
+    invalid mode or size sets none (the options' own checks name it)."""
+    if mode not in MESSAGE_MODES or isinstance(size, bool):
+        return {}
+    if not isinstance(size, (int, np.integer)) or not 1 <= size <= MAX_MESSAGE_SIZE:
+        return {}
+    keys: dict[str, Any] = {"message_fields": len(field_names(mode, int(size)))}
+    if mode == "arc_length_timestamp":
+        keys["timestamped"] = True
+    return keys
 
 
 def _over_default_channel(spec: Mapping[str, Any], dt_s: float) -> dict[str, Any]:
@@ -160,9 +183,12 @@ def _over_default_channel(spec: Mapping[str, Any], dt_s: float) -> dict[str, Any
     base.update(
         message_bits=int(bits),
         quantization=quantization_for(int(bits)),  # as the presets: float32 for 32 bits
-        bandwidth_bps=BUDGET_HEADROOM * int(bits) / dt_s,
     )
-    return {**base, **spec}
+    merged = {**base, **spec}
+    if "bandwidth_bps" not in spec:  # the budget follows the packet (values, header, stamp)
+        probe = ChannelConfig(**{**merged, "bucket_capacity_bits": None})
+        merged["bandwidth_bps"] = BUDGET_HEADROOM * probe.packet_bits / dt_s
+    return merged
 
 
 _SIM_KEYS = (
@@ -440,7 +466,14 @@ class FormationOptions(_TaskOptions):
     Attributes:
         message_mode: ``"arc_length"``: a transmitted message carries the sender's generalised
             along-path length (its virtual target's pipeline arc length, the paper's s_1);
-            ``"learned"``: it carries the agent's message action component in [-1, 1].
+            ``"arc_length_rate"``, ``"arc_length_timestamp"``, ``"next_stop"``: s_1 with its
+            rate, with its send time, with the leader's next planned stop
+            (:mod:`auv_envs.core.messages`); ``"learned"``: it carries the agent's
+            ``message_size`` message action components in [-1, 1].
+        message_size: values of a learned message (integer in [1, 16], default 1; 1 with the
+            other modes, whose size is their own). The channel's ``message_fields`` must equal
+            the message's number of values (``from_kwargs`` sets it; the packet must fit the
+            modem's ``max_packet_bits``).
         transmit_gate: every agent's action has a gate component, it transmits when ``> 0``;
             ``False``: no gate, the leader always transmits and the followers never.
         follower_transmit: ``True`` (default): every agent's gate is obeyed; ``False``: the
@@ -459,6 +492,7 @@ class FormationOptions(_TaskOptions):
     episode_length_s: float = 300.0
     reward_weights: FormationRewardWeights = field(default_factory=FormationRewardWeights)
     message_mode: str = "arc_length"
+    message_size: int = 1
     transmit_gate: bool = True
     follower_transmit: bool = True
     broadcast_period_s: float | None = None
@@ -504,6 +538,7 @@ class FormationOptions(_TaskOptions):
                 f"channel budget bandwidth_bps must be > 0 bit/s, got {sim.channel.bandwidth_bps}"
             )
         check_choice("message_mode", self.message_mode, MESSAGE_MODES)
+        self._check_message(sim.channel)
         if self.message_mode == "learned" and sim.channel.quantization == "uniform":
             if sim.channel.value_min > -1.0 or sim.channel.value_max < 1.0:
                 raise ValueError(
@@ -521,6 +556,38 @@ class FormationOptions(_TaskOptions):
         object.__setattr__(
             self, "reward_weights", weights_from(FormationRewardWeights, self.reward_weights)
         )
+
+    @property
+    def message_fields(self) -> tuple[str, ...]:
+        """The fields of one message, in packet order (:mod:`auv_envs.core.messages`)."""
+        return field_names(self.message_mode, self.message_size)
+
+    def _check_message(self, channel: ChannelConfig) -> None:
+        size = check_int("message_size", self.message_size, 1)
+        check_range("message_size", size, 1, MAX_MESSAGE_SIZE)
+        if size != 1 and self.message_mode != "learned":
+            raise ValueError(
+                f"message_size applies to message_mode='learned' only (1 with "
+                f"{self.message_mode!r}), got {size}"
+            )
+        n = len(self.message_fields)
+        if channel.message_fields != n:
+            raise ValueError(
+                f"message_mode={self.message_mode!r} (message_size={size}) sends {n} value(s) "
+                f"per message: the channel's message_fields must be {n}, got "
+                f"{channel.message_fields} (the env keywords channel=NAME or a dict set it)"
+            )
+        if self.message_mode == "arc_length_timestamp" and not channel.timestamped:
+            raise ValueError(
+                "message_mode='arc_length_timestamp' sends the send time in the channel's "
+                "timestamp: the channel must have timestamped=True (the env keywords "
+                "channel=NAME or a dict set it)"
+            )
+        if self.message_mode == "next_stop" and self.speed_profile is None:
+            raise ValueError(
+                "message_mode='next_stop' sends the leader's next planned stop: it needs "
+                "inspection_stops or speed_schedule"
+            )
 
     @property
     def speed_profile(self) -> SpeedProfileSpec | None:
@@ -651,13 +718,18 @@ class FormationOptions(_TaskOptions):
         dt = check_range(
             "dt_s", ch.get("dt_s", base.dt_s), 0.0, MAX_DT_S, low_inclusive=False, unit="s"
         )
+        packet = _packet_keys(kw.get("message_mode", "arc_length"), kw.get("message_size", 1))
         if "channel" in kw:
             spec = kw.pop("channel")
+            if isinstance(spec, str):
+                spec = {"preset": spec}
+            if isinstance(spec, Mapping):
+                spec = {**packet, **spec}
             if isinstance(spec, Mapping) and "preset" not in spec:
                 spec = _over_default_channel(spec, dt)
             ch["channel"] = channel_config_from_spec(spec, dt)
         elif not base_given:
-            ch["channel"] = default_channel(dt)
+            ch["channel"] = default_channel(dt, **packet)
         sim = base.replace(**ch)
         return cls(sim=sim, **kw)
 
