@@ -29,6 +29,13 @@ is exactly the one the leader mirrors; with them, the followers count the age fr
 (without ``timestamped``) and trail by ``v_1^d`` times the delay, as under the every-step
 broadcast.
 
+**Richer messages** (:mod:`auv_envs.core.messages`): the prediction is the followers' own for
+the env's ``message_mode``, ``s_1 + rate (t - t_last)`` with ``"arc_length_rate"``,
+``s_1 + min(v_1^d (t - t_last), max(next_stop - s_1, 0))`` with ``"next_stop"``, from the
+values the leading vehicle sent (read from the task's ``message_values``: its own state and
+mission plan). ``"arc_length_timestamp"`` keeps the prediction above; the followers then count
+the true age, so the range delay and the airtime no longer make them trail.
+
 **The heartbeat is required.** A follower declares a vehicle failed after ``leader_timeout_s``
 (the env's, 10 s by default) without its messages. On a straight or steadily curving pipeline
 the leader moves at exactly ``v_1^d`` once settled, the prediction is then exact and the trigger
@@ -62,6 +69,7 @@ import numpy as np
 from agents.analytic_policy import AnalyticPolicy
 from auv_envs.control import CurrentAwareGains, PathFollowingGains
 from auv_envs.core.channel import affords_packet, busy_sending, refill_tokens, tdma_may_start
+from auv_envs.core.messages import predicted_s1
 from auv_envs.core.validation import check_positive, check_range
 
 __all__ = ["EventTriggerCore", "EventTriggerPolicy"]
@@ -79,10 +87,13 @@ class EventTriggerCore:
         layout, action_map: the task's observation layout and action map.
         threshold_m: prediction error (m) above which the leading vehicle sends, > 0.
         max_interval_s: heartbeat (s), in ``(0, leader_timeout_s)``; None: half the timeout.
+        message_source: a callable returning the values every vehicle's message carries now,
+            ``(E, V, M)`` (``FormationTask.message_values``), for a message of several values
+            whose second one the followers' prediction uses; None: the paper's prediction.
     """
 
     def __init__(self, core, options, layout, action_map, threshold_m: float,
-                 max_interval_s: float | None):  # fmt: skip
+                 max_interval_s: float | None, message_source=None):  # fmt: skip
         if action_map.gate_index is None:
             raise ValueError(
                 "the event-triggered broadcast needs the transmit gate: transmit_gate must be "
@@ -106,6 +117,8 @@ class EventTriggerCore:
         self.leader_speed = float(options.sim.leader_speed_mps)
         self.n_vehicles = core.n_vehicles
         self._s_col = layout.index["s"]
+        self._fields = tuple(getattr(layout, "message_fields", ("s_1",)))
+        self._source = message_source if len(self._fields) > 1 else None
         self._s_scale = float(layout.scale[self._s_col])
         self._state: dict[str, np.ndarray] | None = None
 
@@ -129,6 +142,7 @@ class EventTriggerCore:
         return {
             "steps": np.zeros((E, V), dtype=np.int64),  # acts since the reset
             "last_sigma": np.zeros((E, V)),  # m, value of the last message
+            "last_extra": np.zeros((E, V)),  # its second value (rate m/s, next stop m)
             "last_t": np.full((E, V), -np.inf),  # s, its sending time (-inf: none)
             "tokens": np.full((E, V), float(self.channel.capacity_bits)),  # bit
             "tx_end": np.full((E, V), -np.inf),  # s, end of the last packet's airtime
@@ -176,7 +190,12 @@ class EventTriggerCore:
         last_t, last_sigma = st["last_t"][idx], st["last_sigma"][idx]
         never = last_t == -np.inf
         since = np.where(never, np.inf, t - np.where(never, 0.0, last_t))
-        predicted = last_sigma + self.leader_speed * np.where(never, 0.0, since)
+        extra = st["last_extra"][idx] if self._source is not None else None
+        predicted = predicted_s1(self._fields, last_sigma, extra, np.where(never, 0.0, since),
+                                 self.leader_speed)  # fmt: skip
+        now = None
+        if self._source is not None:
+            now = np.asarray(self._source(), dtype=np.float64)[idx[0], idx[1], 1]
         allowed = (steps % self.period == 0) & self._channel_allows(
             t, idx[1], tokens, st["tx_end"][idx]
         )
@@ -185,6 +204,7 @@ class EventTriggerCore:
             "tokens": tokens, "never": never, "since": since,
             "error": np.where(never, 0.0, sigma - predicted),
             "leading": out.reshape(E * K, -1)[:, self.gate] > 0.0, "allowed": allowed,
+            "extra": now,
         }  # fmt: skip
 
     def forced(self, pre: dict[str, Any]) -> np.ndarray:
@@ -206,6 +226,8 @@ class EventTriggerCore:
                                      tokens)  # fmt: skip
         st["last_t"][idx] = np.where(send, pre["t"], st["last_t"][idx])
         st["last_sigma"][idx] = np.where(send, pre["sigma"], st["last_sigma"][idx])
+        if pre.get("extra") is not None:
+            st["last_extra"][idx] = np.where(send, pre["extra"], st["last_extra"][idx])
         st["tx_end"][idx] = np.where(send, pre["t"] + self.channel.airtime_s, st["tx_end"][idx])
         st["sent"][idx] += send
         st["steps"][idx] = pre["steps"] + 1
@@ -247,8 +269,10 @@ class EventTriggerPolicy(AnalyticPolicy):
                          current_gains=current_gains, path_gains=path_gains,
                          k_v=k_v)  # fmt: skip
         inner = getattr(self._task, "inner", self._task)
+        source = getattr(inner, "message_values", None) if getattr(inner, "_hand_fields",
+                                                                   False) else None  # fmt: skip
         self.core = EventTriggerCore(self.core, inner.options, inner.layout, inner.action_map,
-                                     threshold_m, max_interval_s)  # fmt: skip
+                                     threshold_m, max_interval_s, source)  # fmt: skip
         self.threshold_m = self.core.threshold_m
         self.max_interval_s = self.core.max_interval_s
 
