@@ -10,6 +10,14 @@ analytic controller with
 * ``analytic_event``: :class:`agents.event_trigger.EventTriggerPolicy`, a message when the
   followers' dead-reckoned prediction of ``s_1`` is off by more than the threshold, plus a
   heartbeat (setting ``threshold_m=T``);
+* each hand-made message of ``messages`` (:mod:`auv_envs.core.messages`: ``arc_length_rate``,
+  ``arc_length_timestamp``, ``next_stop``) under the same trigger at the same thresholds
+  (policy ``analytic_event_<message>``, e.g. ``analytic_event_rate``: the followers and the
+  trigger predict with the message's values, and the packet carries them) and, with
+  ``messages.periodic: true``, under the periodic broadcast (``analytic_periodic_<message>``,
+  left out by ``--quick``);
+  a message a scenario cannot send is left out with a note (``next_stop`` needs a mission
+  speed profile; ``arc_length_timestamp`` on a timestamped channel is ``analytic_event``);
 * each learned transmit gate of ``learned_gates`` (a trained run, with the env options it was
   trained for, e.g. its budget); skipped with a note when the list is empty.
 
@@ -64,7 +72,10 @@ from baselines.stats import FAIL_MARK
 __all__ = ["bits_per_second", "fleet_bits_per_second", "main", "pareto_front"]
 
 TOP_KEYS = {"seed", "episodes", "variant", "scenarios", "periodic", "event", "learned_gates",
-            "quick"}  # fmt: skip
+            "quick", "messages"}  # fmt: skip
+#: the hand-made messages of ``messages.modes`` and their short names in the policy column
+MESSAGE_NAMES = {"arc_length_rate": "rate", "arc_length_timestamp": "timestamp",
+                 "next_stop": "next_stop"}  # fmt: skip
 #: ``quick: false`` leaves a scenario out of ``--quick``
 SCENARIO_KEYS = {"name", "options", "episodes", "quick"}
 GATE_KEYS = {"model", "setting", "options", "name"}
@@ -156,6 +167,28 @@ def _gates(raw: Any) -> list[dict[str, Any]]:
     return out
 
 
+def _messages(raw: Any) -> dict[str, Any]:
+    m = dict(raw or {})
+    check_keys("messages", m, {"modes", "periodic"})
+    modes = m.get("modes", [])
+    if not isinstance(modes, list) or any(x not in MESSAGE_NAMES for x in modes):
+        raise ValueError(f"messages.modes must be a list of {sorted(MESSAGE_NAMES)}, got {modes!r}")
+    periodic = m.get("periodic", False)
+    if not isinstance(periodic, bool):
+        raise ValueError(f"messages.periodic must be true or false, got {periodic!r}")
+    return {"modes": list(dict.fromkeys(modes)), "periodic": periodic}
+
+
+def message_applies(mode: str, opts) -> str | None:
+    """Why scenario options ``opts`` (FormationOptions) leave message ``mode`` out (None:
+    they do not)."""
+    if mode == "next_stop" and opts.speed_profile is None:
+        return "needs a mission speed profile (inspection_stops or speed_schedule)"
+    if mode == "arc_length_timestamp" and opts.sim.channel.timestamped:
+        return "the channel is timestamped already: it is analytic_event"
+    return None
+
+
 def resolve_config(raw: dict[str, Any], quick: bool = False) -> dict[str, Any]:
     """The validated config with defaults filled in (``quick``: the reduced grid applied)."""
     from auv_envs.control import VARIANTS
@@ -187,6 +220,7 @@ def resolve_config(raw: dict[str, Any], quick: bool = False) -> dict[str, Any]:
         ),
         "max_interval_s": float(heartbeat),
         "learned_gates": _gates(cfg.get("learned_gates")),
+        "messages": _messages(cfg.get("messages")),
         "scenarios": _scenarios(cfg.get("scenarios"), episodes, q if quick else None),
     }
     if quick:
@@ -217,6 +251,10 @@ def _check_runs(cfg: dict[str, Any]) -> None:
         for g in cfg["learned_gates"]:
             check_env_options("formation_shared", {**sc["options"], **g["options"]},
                               f"{where} with learned_gates {g['name']!r}")  # fmt: skip
+        for mode in cfg["messages"]["modes"]:
+            if message_applies(mode, opts) is None:
+                check_env_options("formation_shared", {**sc["options"], "message_mode": mode},
+                                  f"{where} with messages.modes {mode!r}")  # fmt: skip
 
 
 # ---------------------------------------------------------------------- runs
@@ -251,11 +289,38 @@ def jobs(cfg: dict[str, Any]) -> tuple[list[Job], list[str]]:
         for g in cfg["learned_gates"]:
             out.append(Job(sc, g["name"], g["setting"], {**sc["options"], **g["options"]},
                            lambda task, m=g["model"]: _load_gate(m, task)))  # fmt: skip
+        out += _message_jobs(cfg, sc, notes)
     if not cfg["learned_gates"]:
         notes.append(
             "learned gates skipped: no trained gate models are listed (learned_gates in the config)"
         )
     return out, notes
+
+
+def _message_jobs(cfg: dict[str, Any], sc: dict[str, Any], notes: list[str]) -> list[Job]:
+    """The hand-made messages' runs of scenario ``sc`` (notes on those it leaves out)."""
+    from agents import AnalyticPolicy
+    from agents.event_trigger import EventTriggerPolicy
+    from baselines.env_options import check_env_options
+
+    v, hb = cfg["variant"], cfg["max_interval_s"]
+    out: list[Job] = []
+    for mode in cfg["messages"]["modes"]:
+        why = message_applies(mode, check_env_options("formation_shared", sc["options"], "s"))
+        if why is not None:
+            notes.append(f"{sc['name']}: message {mode} left out: {why}")
+            continue
+        opts, short = {**sc["options"], "message_mode": mode}, MESSAGE_NAMES[mode]
+        for th in cfg["thresholds_m"]:
+            out.append(Job(sc, f"analytic_event_{short}", f"threshold_m={th:g}", dict(opts),
+                           lambda task, v=v, th=th: EventTriggerPolicy(
+                               task, variant=v, threshold_m=th, max_interval_s=hb)))  # fmt: skip
+        if cfg["messages"]["periodic"] and not cfg["quick"]:  # --quick: the trigger only
+            for p in cfg["periods_s"]:
+                out.append(Job(sc, f"analytic_periodic_{short}", f"period_s={p:g}",
+                               {**opts, "broadcast_period_s": p},
+                               lambda task, v=v: AnalyticPolicy(task, variant=v)))  # fmt: skip
+    return out
 
 
 def _load_gate(model: str, task):

@@ -45,6 +45,24 @@ Shared part (formation only), appended in this order:
   defaults), bound +-1, exact: constants of the mission so that a follower can compute
   Delta s = g_n(s_1 - l0) - s with ``s`` of the own part.
 
+A message of several values (``message_mode`` ``"arc_length_rate"``, ``"next_stop"``, or
+``"learned"`` with ``message_size=k > 1``: :mod:`auv_envs.core.messages`) adds its further
+values after the lane, per other agent ``j`` (slot ``k`` as above) and field, in packet order:
+``msg_<k>_<field>`` = the decoded value / scale, clipped to the bound, 0 if never received
+(:meth:`ObservationLayout.extra_slot` gives the index); ``msg_<k>`` keeps the first value.
+
+==================  =====================================  ==============  ========  =====
+name                physical quantity (SI)                 scale           bound     exact
+==================  =====================================  ==============  ========  =====
+``msg_k_s_1_rate``  received ds_1/dt (m/s)                 2 m/s           +-2       yes
+``msg_k_next_stop`` received next planned stop (m)         ``L``           +-1       yes
+``msg_k_m<i>``      learned value i (i >= 1)               1               +-1       yes
+==================  =====================================  ==============  ========  =====
+
+The observation then has ``(V - 1) (M - 1)`` more components (``M`` values per message, ``V``
+vehicles): 31 instead of 29 for the paper's triangle with the rate; 33 with a learned message of
+3 values. ``"arc_length_timestamp"`` adds none: its send time makes ``age_<j>`` the true age.
+
 Fine error features (only with the option ``fine_error_scale_m=f``), appended last, after the
 shared part, so that every other index is unchanged:
 
@@ -66,10 +84,12 @@ In a formation (the shared part present, ``message_mode="arc_length"``) two more
 
 with ``g = sigma_1,rx + v_1^d age - l0 - sigma``: the leader's generalised along-path length as
 last received from the leader (vehicle 0), dead-reckoned over the age of the message as the
-followers' controller does, minus the agent's own along-track offset and own generalised
-along-path length. ``Delta s = g (1 - d c_c)`` to first order: the follower's coordination error
-as it can know it, resolved to the centimetre (``msg_0 / L`` resolves 1e-4 of L = 512 m). 0 for
-the leader itself, before the first reception, and in ``"learned"`` message mode.
+followers' controller does (with the received rate or next stop where the message carries
+them: :func:`auv_envs.core.messages.predicted_s1`), minus the agent's own along-track offset
+and own generalised along-path length. ``Delta s = g (1 - d c_c)`` to first order: the
+follower's coordination error as it can know it, resolved to the centimetre (``msg_0 / L``
+resolves 1e-4 of L = 512 m). 0 for the leader itself, before the first reception, and in
+``"learned"`` message mode.
 
 They are the own errors of the first rows, saturating at a few ``f``: a 5 cm error is
 ``tanh(0.1) = 0.0997`` at f = 0.5 m, where ``y_e / 16 m`` gives 0.003, too fine a difference for
