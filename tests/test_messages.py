@@ -301,3 +301,51 @@ def test_event_trigger_predicts_with_the_rate() -> None:
     err1, bits1 = _event_run("arc_length_rate", SCHEDULE)
     assert bits1 < 0.5 * bits0
     assert err1 < 1.2 * err0
+
+
+def test_a_dict_channels_budget_follows_the_messages_values() -> None:
+    """The budget of a ``channel={...}`` dict covers the mode's values and timestamp, and no
+    more than before for the paper's message (a user's own timestamp or header is theirs)."""
+    budget = {}
+    for name, kw in {
+        "own_stamp": {"channel": {"timestamped": True}},
+        "header": {"channel": {"header_bits": 16}},
+        "rate": {"message_mode": "arc_length_rate", "channel": {"loss_model": "none"}},
+        "stamp": {"message_mode": "arc_length_timestamp", "channel": {"loss_model": "none"}},
+        "learned4": {"message_mode": "learned", "message_size": 4},
+    }.items():
+        budget[name] = FormationOptions.from_kwargs(**kw).sim.channel.bandwidth_bps
+    assert budget == {"own_stamp": 400.0, "header": 400.0, "rate": 800.0, "stamp": 800.0,
+                      "learned4": 1600.0}  # fmt: skip
+
+
+def test_pareto_runs_the_hand_made_messages(tmp_path) -> None:
+    """``messages.modes`` adds each message under the trigger (and the periodic broadcast)
+    where the scenario can send it, with a note where not; the packets are the message's."""
+    from baselines import pareto
+
+    raw = {
+        "seed": 3, "episodes": 1, "learned_gates": [],
+        "scenarios": [
+            {"name": "plain", "options": {"episode_length_s": 20.0}},
+            {"name": "stops", "options": {"episode_length_s": 20.0, **STOPS}},
+        ],
+        "periodic": {"periods_s": [1.0]}, "event": {"thresholds_m": [0.5]},
+        "messages": {"modes": ["arc_length_rate", "next_stop"], "periodic": True},
+    }  # fmt: skip
+    cfg = pareto.resolve_config(raw)
+    todo, notes = pareto.jobs(cfg)
+    names = [(j.scenario["name"], j.policy) for j in todo]
+    assert ("plain", "analytic_event_rate") in names and (
+        "plain",
+        "analytic_periodic_rate",
+    ) in names
+    assert ("stops", "analytic_event_next_stop") in names
+    assert ("plain", "analytic_event_next_stop") not in names
+    assert any("plain: message next_stop left out" in n for n in notes)
+    job = next(j for j in todo if j.policy == "analytic_event_rate")
+    row = pareto.run_job(job, cfg["seed"])
+    assert row["fleet_bits_per_s"] > 0
+    assert row["messages_per_s"] == row["fleet_bits_per_s"] / 64.0  # s_1 and its rate
+    with pytest.raises(ValueError, match="messages.modes"):
+        pareto.resolve_config({**raw, "messages": {"modes": ["arc_length"]}})

@@ -18,7 +18,9 @@ onto ``[0, 2.5] m/s x [-15, 15] deg/s``; dynamic ``[tau_u, tau_v, tau_r]``), the
 gate (``transmit_gate=True``, the default: the agent broadcasts this step when > 0; with
 ``transmit_gate=False`` there is no gate, the leader always broadcasts and the followers
 never; ``follower_transmit=False`` ignores the followers' gates: they send only after
-taking the lead), then the message value in [-1, 1] (``message_mode="learned"`` only).
+taking the lead), then the message values in [-1, 1] (``message_mode="learned"`` only:
+``message_size`` of them). Other message modes (s_1 with its rate, a timestamp or the next
+stop: :mod:`auv_envs.core.messages`) add no action, only their values to the observation.
 ``broadcast_period_s`` thins the allowed transmissions (1.0: once a second, the "1 Hz
 broadcast"). Out-of-range actions are clipped; NaN/inf, wrong shapes, unknown or missing
 agents raise ``ValueError``.

@@ -173,9 +173,13 @@ def _packet_keys(mode: Any, size: Any) -> dict[str, Any]:
     return keys
 
 
-def _over_default_channel(spec: Mapping[str, Any], dt_s: float) -> dict[str, Any]:
+def _over_default_channel(
+    spec: Mapping[str, Any], dt_s: float, stamp_bits: int = 0
+) -> dict[str, Any]:
     """A ``channel={...}`` dict as overrides of :func:`default_channel` (so that changing the
-    loss model does not silently change the budget); the budget follows ``message_bits``."""
+    loss model does not silently change the budget); the budget follows the message's values,
+    ``1.25 x message_fields x message_bits / dt_s``, plus ``stamp_bits`` (the timestamp the
+    message mode adds)."""
     bits = spec.get("message_bits", 32)
     if isinstance(bits, bool) or not isinstance(bits, (int, np.integer)) or bits < 1:
         return dict(spec)  # ChannelConfig names the bad message_bits
@@ -185,9 +189,10 @@ def _over_default_channel(spec: Mapping[str, Any], dt_s: float) -> dict[str, Any
         quantization=quantization_for(int(bits)),  # as the presets: float32 for 32 bits
     )
     merged = {**base, **spec}
-    if "bandwidth_bps" not in spec:  # the budget follows the packet (values, header, stamp)
-        probe = ChannelConfig(**{**merged, "bucket_capacity_bits": None})
-        merged["bandwidth_bps"] = BUDGET_HEADROOM * probe.packet_bits / dt_s
+    fields = merged.get("message_fields", 1)
+    if "bandwidth_bps" not in spec and isinstance(fields, (int, np.integer)) and fields >= 1:
+        payload = int(fields) * int(bits) + stamp_bits
+        merged["bandwidth_bps"] = BUDGET_HEADROOM * payload / dt_s
     return merged
 
 
@@ -726,7 +731,11 @@ class FormationOptions(_TaskOptions):
             if isinstance(spec, Mapping):
                 spec = {**packet, **spec}
             if isinstance(spec, Mapping) and "preset" not in spec:
-                spec = _over_default_channel(spec, dt)
+                # the timestamp the message mode adds is in the budget
+                tsb = spec.get("timestamp_bits", 32)
+                stamp = packet.get("timestamped", False) and spec.get("timestamped") is True
+                stamp = stamp and isinstance(tsb, (int, np.integer)) and not isinstance(tsb, bool)
+                spec = _over_default_channel(spec, dt, int(tsb) if stamp else 0)
             ch["channel"] = channel_config_from_spec(spec, dt)
         elif not base_given:
             ch["channel"] = default_channel(dt, **packet)
