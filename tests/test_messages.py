@@ -349,3 +349,20 @@ def test_pareto_runs_the_hand_made_messages(tmp_path) -> None:
     assert row["messages_per_s"] == row["fleet_bits_per_s"] / 64.0  # s_1 and its rate
     with pytest.raises(ValueError, match="messages.modes"):
         pareto.resolve_config({**raw, "messages": {"modes": ["arc_length"]}})
+
+
+def test_followers_dead_reckon_with_the_received_rate() -> None:
+    """At one message every 5 s under a speed schedule the followers that predict with the
+    leader's rate keep a far smaller error than those that assume the nominal speed."""
+    err = {}
+    for mode in ("arc_length", "arc_length_rate"):
+        task = FormationTask(FormationOptions.from_kwargs(
+            message_mode=mode, broadcast_period_s=5.0, **SCHEDULE), num_envs=2)  # fmt: skip
+        pol = AnalyticPolicy(task)
+        obs, _ = task.reset(seeds=np.arange(2))
+        e = []
+        for _ in range(700):
+            obs, _, _, _, infos = task.step(pol.act(obs))
+            e.append(np.abs(infos["formation_error"][:, 1:]).mean())
+        err[mode] = float(np.mean(e[200:]))
+    assert err["arc_length_rate"] < 0.6 * err["arc_length"], err
