@@ -201,3 +201,62 @@ def test_reward_term_infos_off_leaves_out_only_the_term_views(fused):
         assert t_on.tobytes() == t_off.tobytes()
         for j, term in enumerate(full["reward_terms"].values()):
             assert term.tobytes() == t_off[..., j].tobytes()
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: formation_v0.parallel_env(episode_length_s=6.0),
+        lambda: formation_v0.parallel_env(
+            episode_length_s=8.0, leader_failure_time=1.0, leader_timeout_s=3.0
+        ),
+        lambda: gym.make("auv_envs/PipelineFollowing-v0", max_cycles=30).unwrapped,
+    ],
+    ids=["formation", "leader_failure", "single"],
+)
+def test_info_block_is_the_infos_and_gives_the_same_agent_infos(make):
+    """The fused serial step writes the per-agent infos into one block (``task.last_info_block``)
+    whose columns the batched infos view; the adapters' per-agent dicts read from it equal,
+    key for key, type for type and bit for bit, those put together from the infos' arrays."""
+    from auv_envs.envs._common import infos_per_agent
+
+    env = make()
+    task = env.task
+    seen, step = [], task.step
+
+    def rec_step(*a, **k):
+        out = step(*a, **k)
+        seen.append(out[4])
+        return out
+
+    task.step = rec_step
+    names = list(getattr(env, "possible_agents", task.agent_names))
+    idx = tuple(range(len(names)))
+    env.reset(seed=3)
+    rng = np.random.default_rng(4)
+    ended = steps = 0
+    while ended < 2 and steps < 400:
+        if hasattr(env, "possible_agents"):
+            acts = {a: rng.uniform(-1.2, 1.2, env.action_space(a).shape) for a in env.agents}
+            done = not env.step(acts) or not env.agents
+        else:
+            out = env.step(rng.uniform(-1, 1, env.action_space.shape))
+            done = out[2] or out[3]
+        steps += 1
+        infos, block = seen[-1], task.last_info_block
+        assert block is not None and block.infos is infos
+        for k in block.float_keys:
+            assert np.shares_memory(infos[k], block.floats), k
+        for k in block.flag_keys:
+            assert np.shares_memory(infos[k], block.flags), k
+        extra = {"leader_agent": np.int64(task.leader[0])} if len(names) > 1 else None
+        args = (infos, task.term_names, task.last_terms, names, idx)
+        fast = infos_per_agent(*args, extra=extra, block=block)
+        slow = infos_per_agent(*args, extra=extra)
+        for a in names:
+            _same(fast[a], slow[a])
+        if done:
+            ended += 1
+            assert fast[names[0]]["coverage_inspected_m"] > 0.0
+            env.reset()
+    assert ended == 2

@@ -147,6 +147,7 @@ def infos_per_agent(
     indices,
     env_index: int = 0,
     extra: dict | None = None,
+    block=None,
 ) -> dict:
     """``{agent: {key: value}}`` of env ``env_index`` from batched task infos: flat, the same
     keys for every agent at every step, every value a NumPy scalar.
@@ -158,20 +159,37 @@ def infos_per_agent(
     (``np.bool_``), then ``extra`` (the same value for every agent). NumPy scalars (not Python
     floats) because TorchRL's info reader needs a ``dtype``; float64 is a subclass of ``float``.
 
-    Cost: two concatenations (one per dtype) and, per agent, a copy of a prebuilt dict of the
-    keys updated from one column of each block (NumPy scalars are immutable, so the coverage
-    zeros are one shared ``np.float64(0.0)``).
+    ``block``: the task's :class:`~auv_envs.tasks.infos.InfoBlock` of the step (``task.
+    last_info_block``), read when it is the block of ``infos`` and holds every float and flag
+    key: each agent's values are then one row of its float block and one of its flag block
+    (the same values as the infos' arrays, which are views of it). Otherwise the infos' arrays
+    are put together here: one concatenation per dtype.
+
+    Cost: per agent, a copy of a prebuilt dict of the keys updated from one row of each block
+    (NumPy scalars are immutable, so the coverage zeros are one shared ``np.float64(0.0)``).
     """
-    plan = _plan(infos, term_names)
+    if block is not None and block.infos is not infos:
+        block = None  # another step's (or a reset's infos)
+    plan = _plan(infos, term_names, block)
     e = env_index
-    # (n float keys + n_terms, V) and (n bool keys, V): one concatenation each
-    if terms.shape[0] == 1:
+    if plan.from_block:
+        fblock, bblock = block.floats[e], block.flags[e]  # (V, n keys): one row per agent
+        if plan.fcols is not None:
+            fblock = fblock[:, plan.fcols]
+        if plan.bcols is not None:
+            bblock = bblock[:, plan.bcols]
+        if indices != plan.rows:
+            rows = list(indices)
+            fblock, bblock = fblock[rows], bblock[rows]
+    elif terms.shape[0] == 1:  # (n float keys + n_terms, V) and (n bool keys, V)
         fblock = np.concatenate([infos[k] for k in plan.fkeys] + [terms[0].T], dtype=np.float64)
         bblock = np.concatenate([infos[k] for k in plan.bkeys], dtype=bool)
+        fblock, bblock = fblock.T[list(indices)], bblock.T[list(indices)]
     else:
         fblock = np.concatenate([infos[k][e : e + 1] for k in plan.fkeys] + [terms[e].T],
                                 dtype=np.float64)  # fmt: skip
         bblock = np.concatenate([infos[k][e : e + 1] for k in plan.bkeys], dtype=bool)
+        fblock, bblock = fblock.T[list(indices)], bblock.T[list(indices)]
     template = plan.template
     cov = infos.get("coverage")
     if cov is not None:  # coverage_columns' values (NaN as 0) of env e
@@ -182,40 +200,58 @@ def infos_per_agent(
         template = template.copy() if cov is None else template
         template.update(extra)
     fnames, bkeys = plan.fnames, plan.bkeys
+    # one iterator over all the agents' rows of each block (C order, contiguous): the zips stop
+    # at the keys (the first argument), so each takes exactly one agent's row
+    fvals, bvals = iter(fblock.ravel()), iter(bblock.ravel())
     out = {}
-    # (the blocks have one row per key by construction: zips that stop at the keys, without
-    # running the array's iterator to its end, which costs about a microsecond each)
-    for name, i in zip(names, indices, strict=True):
+    for name, _ in zip(names, indices, strict=True):
         row = template.copy()
-        row.update(zip(fnames, fblock[:, i], strict=False))
-        row.update(zip(bkeys, bblock[:, i], strict=False))
+        row.update(zip(fnames, fvals, strict=False))
+        row.update(zip(bkeys, bvals, strict=False))
         out[name] = row
     return out
 
 
 class _InfoPlan:
-    """The per-agent info layout of one set of task info keys (worked out once)."""
+    """The per-agent info layout of one set of task info keys (worked out once): the keys, the
+    template dict, and, for an info block, which of its columns hold them."""
 
-    __slots__ = ("bkeys", "fkeys", "fnames", "template")
+    __slots__ = ("bcols", "bkeys", "fcols", "fkeys", "fnames", "from_block", "rows", "template")
 
-    def __init__(self, infos: dict, term_names: tuple[str, ...]):
+    def __init__(self, infos: dict, term_names: tuple[str, ...], block=None):
         self.fkeys, self.bkeys = task_info_keys(infos, term_names)
         self.fnames = self.fkeys + [REWARD_TERM_PREFIX + n for n in term_names]
         keys = self.fnames + list(COVERAGE_INFO_KEYS) + self.bkeys
         self.template = dict.fromkeys(keys, _ZERO)  # every key in order, coverage zeros set
+        self.from_block = False
+        self.fcols = self.bcols = self.rows = None
+        if block is None or tuple(block.term_names) != tuple(term_names):
+            return
+        fk, bk = block.float_keys, block.flag_keys
+        if not (set(self.fkeys) <= set(fk) and set(self.bkeys) <= set(bk)):
+            return
+        n = len(fk)
+        fcols = [fk.index(k) for k in self.fkeys] + [n + j for j in range(len(term_names))]
+        bcols = [bk.index(k) for k in self.bkeys]
+        shape_f, shape_b = block.floats.shape, block.flags.shape
+        self.fcols = None if fcols == list(range(shape_f[2])) else fcols
+        self.bcols = None if bcols == list(range(shape_b[2])) else bcols
+        self.rows = tuple(range(shape_f[1]))
+        self.from_block = True
 
 
-def _plan(infos: dict, term_names: tuple[str, ...]) -> _InfoPlan:
-    key = (tuple(infos), term_names)
+def _plan(infos: dict, term_names: tuple[str, ...], block=None) -> _InfoPlan:
+    layout = None if block is None else (block.float_keys, block.flag_keys, block.floats.shape)
+    key = (tuple(infos), term_names, layout)
     plan = _PLANS.get(key)
     if plan is None:  # the same keys at (nearly) every step: the layout is worked out once
-        plan = _PLANS[key] = _InfoPlan(infos, term_names)
+        plan = _PLANS[key] = _InfoPlan(infos, term_names, block)
     return plan
 
 
 #: the shared coverage zero of the per-agent infos
 _ZERO = np.float64(0.0)
-#: infos_per_agent's layouts per (task info keys, term names)
+#: infos_per_agent's layouts per (task info keys, term names, info block layout)
 _PLANS: dict[tuple, _InfoPlan] = {}
 
 

@@ -104,8 +104,9 @@ class TaskEnv(RenderMixin, gym.Env):
             raise ValueError(f"action must have shape {self._act_shape}, got {a.shape}")
         obs, rewards, terminated, truncated, infos = self.task.step(a[None, None])
         info = infos_per_agent(
-            infos, self.task.term_names, self.task.last_terms, self._names, self._indices
-        )[self._names[0]]
+            infos, self.task.term_names, self.task.last_terms, self._names, self._indices,
+            block=getattr(self.task, "last_info_block", None),
+        )[self._names[0]]  # fmt: skip
         self._render_track()
         term, trunc = bool(terminated[0]), bool(truncated[0])
         self._done = term or trunc

@@ -241,7 +241,7 @@ class FormationParallelEnv(RenderMixin, ParallelEnv):
         leader = {"leader_agent": np.int64(task.leader[0])}
         names = self.possible_agents
         return infos_per_agent(infos, task.term_names, task.last_terms, names, self._all,
-                               extra=leader)  # fmt: skip
+                               extra=leader, block=task.last_info_block)  # fmt: skip
 
     def state(self) -> np.ndarray:
         """Global state (all vehicles' states and errors), see ``BaseTask.state``."""

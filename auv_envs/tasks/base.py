@@ -60,7 +60,7 @@ from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import ActionMap, check_actions
 from auv_envs.tasks.coverage import CoverageTracker
 from auv_envs.tasks.fused import FusedStep, fused_unsupported_reason
-from auv_envs.tasks.infos import compiled_safety, info_dict, term_views
+from auv_envs.tasks.infos import InfoBlock, compiled_safety, info_dict, term_views
 from auv_envs.tasks.observations import (
     DEPTH_ERR_SCALE,
     DEPTH_SCALE,
@@ -124,6 +124,9 @@ class BaseTask:
     #: that reads the terms from :attr:`last_terms` instead turns it off (one view per term
     #: less at every step; every other info the same)
     reward_term_infos = True
+    #: the last step's per-agent infos as one :class:`~auv_envs.tasks.infos.InfoBlock` (the
+    #: fused serial step writes it; None after a step by another path)
+    last_info_block: InfoBlock | None = None
     _fused: FusedStep | bool | None = None
 
     def __init__(
@@ -309,6 +312,7 @@ class BaseTask:
             terminated, truncated = self._done(infos)
             if not self.reward_term_infos:
                 del infos["reward_terms"]
+            self.last_info_block = None
         done = terminated | truncated
         if done.any():  # the episode's inspection coverage, (num_envs,) arrays, NaN elsewhere
             infos["coverage"] = self.coverage.summary(done)

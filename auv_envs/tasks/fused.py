@@ -62,7 +62,15 @@ from auv_envs.core.channel import _NO_DRAWS, _airtime_kernel, _channel_kernel
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import as_float_array, check_actions
 from auv_envs.tasks.coverage import _update_kernel, _update_parallel
-from auv_envs.tasks.infos import compiled_safety, info_dict, term_views
+from auv_envs.tasks.infos import (
+    BLOCK_FLAG_KEYS,
+    BLOCK_FLOAT_KEYS,
+    InfoBlock,
+    block_infos,
+    compiled_safety,
+    info_dict,
+    term_views,
+)
 from auv_envs.tasks.observations import AGE_BOUND, AGE_SCALE, _age_reference_s
 
 __all__ = ["FusedStep", "fused_step", "fused_unsupported_reason", "packed_step", "threaded_step"]
@@ -146,7 +154,39 @@ if tk.HAVE_NUMBA:
             truncated[e] = step_count[e] >= max_steps[e]
 
     @numba.njit(cache=True, nogil=True)
-    def fused_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done):
+    def write_info_block(ob, fout, bits, delta, dist, stacked, bout, leader, failed, fblk, bblk):
+        """The step's per-agent infos into one :class:`~auv_envs.tasks.infos.InfoBlock`:
+        ``fblk (E, V, n + n_terms)`` the float infos (``BLOCK_FLOAT_KEYS``, the first ``n``:
+        10, or 11 with ``min_separation_m``) then the reward terms, ``bblk (E, V, 5)`` the
+        flags (``BLOCK_FLAG_KEYS``: lost, grounded, collision, is_leader, failed)."""
+        n_terms = stacked.shape[2]
+        n = fblk.shape[2] - n_terms
+        for e in range(fblk.shape[0]):
+            for v in range(fblk.shape[1]):
+                f = fblk[e, v]
+                f[0] = ob[e, v, _Y_E]
+                f[1] = ob[e, v, _S_E]
+                f[2] = ob[e, v, _PSI_E]
+                f[3] = ob[e, v, _DEPTH]
+                f[4] = ob[e, v, _V_T]
+                f[5] = fout[2, e, v]
+                f[6] = bits[e, v]
+                f[7] = delta[e, v]
+                f[8] = dist[e, v]
+                f[9] = fout[0, e, v]
+                if n > 10:
+                    f[10] = fout[1, e, v]
+                for j in range(n_terms):
+                    f[n + j] = stacked[e, v, j]
+                b = bblk[e, v]
+                b[0] = bout[2, e, v]
+                b[1] = bout[0, e, v]
+                b[2] = bout[1, e, v]
+                b[3] = v == leader[e]
+                b[4] = failed[e, v]
+
+    @numba.njit(cache=True, nogil=True)
+    def fused_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done, info):
         """The batch's step (module docstring) by the serial kernels; every output is written
         in place. (It calls no ``prange`` kernel: a cached function that does crashes when
         loaded from Numba's cache, numba issue 8578; the threaded step is
@@ -229,6 +269,10 @@ if tk.HAVE_NUMBA:
                         bout)  # fmt: skip
         # 8. episode ends
         episode_ends(state, leader, pidx, lengths, bout, done)
+        # 9. the per-agent infos in one block (on the serial path, for the adapters)
+        if info[0]:
+            write_info_block(ob, fout, bits, delta, dist, stacked, bout, leader, failed, info[1],
+                             info[2])  # fmt: skip
 
     from numba.core import types as _nbt
     from numba.experimental import structref
@@ -261,12 +305,13 @@ if tk.HAVE_NUMBA:
                           done_mid)  # fmt: skip
 
     @numba.njit(cache=True, nogil=True)
-    def packed_step(s, dyn, chan, fail, ob, obs, shared, form, terms, done):
+    def packed_step(s, dyn, chan, fail, ob, obs, shared, form, terms, done, info):
         """:func:`fused_step` with its per-step-constant arguments in ``s`` (a
         :class:`StaticArgs`) and the rest, per step: ``dyn (command, current)``, ``chan``
         (the channel's time and inputs), ``fail``, the observables ``ob`` and observations
         ``obs``, ``shared (on, ref, val, t_new)``, ``form (delta, dist, slot)``, ``terms (a,
-        bits, stacked, fout, bout)``, ``done (step_count, terminated, truncated, end)``. The
+        bits, stacked, fout, bout)``, ``done (step_count, terminated, truncated, end)``,
+        ``info (on, fblk, bblk)`` (the info block, :func:`write_info_block`, when ``on``). The
         same call with the same tuples (only put together here)."""
         fused_step(
             (*s.dyn_head, dyn[0], dyn[1], *s.dyn_tail),
@@ -279,14 +324,16 @@ if tk.HAVE_NUMBA:
             s.cov,
             (*s.terms_head, terms[0], *s.terms_mid, terms[1], *s.terms_bits, *terms[2:]),
             (done[0], *s.done_mid, done[1], done[2], done[3]),
+            info,
         )
 
 else:  # pragma: no cover - exercised on machines without numba
     fused_step = leader_failure = start_of_step = leader_sigma = episode_ends = None
+    write_info_block = None
     packed_step = new_static_args = None
 
 
-def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) -> None:
+def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done, info) -> None:
     """:func:`fused_step` for batches of at least ``PARALLEL_THRESHOLD`` vehicles: the same
     stages in the same order with the ``prange`` kernels (envs over the Numba threads), called
     from here (at that size the calls cost nothing beside the work), the glue in NumPy (the
@@ -333,6 +380,9 @@ def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done) ->
                       kmax, ds, nsamp, lengths, pidx, psi0, plevel, act, ncmd, bits, bits_scale,
                       delta, dist, codes, stacked, fout, bout)  # fmt: skip
     episode_ends(state, leader, pidx, lengths, bout, done)
+    if info[0]:
+        write_info_block(ob, fout, bits, delta, dist, stacked, bout, leader, failed, info[1],
+                         info[2])  # fmt: skip
 
 
 def _drop_stale_cache() -> None:
@@ -385,6 +435,13 @@ def fused_unsupported_reason(task) -> str | None:
     return None
 
 
+#: the tasks' ``_extra_infos`` hooks the fused step knows, ``(module, qualname)``: what the info
+#: block holds of them (``FusedStep._extras``)
+_EXTRA_INFO_HOOKS = {
+    ("auv_envs.tasks.base", "BaseTask._extra_infos"): "none",
+    ("auv_envs.tasks.formation", "FormationTask._extra_infos"): "block",
+}
+
 #: the modules whose ``_after_sim`` hooks the fused step does in the kernel (the leader failure)
 _OWN_HOOK_MODULES = ("auv_envs.tasks.base", "auv_envs.tasks.formation")
 
@@ -426,6 +483,18 @@ class FusedStep:
         self._leader0 = np.zeros(E, dtype=np.intp)
         self._no_failed = np.zeros((E, V), dtype=bool)
         self._sigma_lead = np.zeros(E)
+        #: the per-agent infos also as one InfoBlock (the serial path: the single-env adapters
+        #: read an agent's infos as one row of it; ``task.last_info_block``)
+        self.info_block = not self.parallel
+        self._n_float = len(BLOCK_FLOAT_KEYS) - (V == 1)  # min_separation_m with partners only
+        self._float_keys = BLOCK_FLOAT_KEYS[: self._n_float]
+        self._no_info = (False, np.zeros((E, V, 0)), np.zeros((E, V, 0), dtype=bool))
+        hook = type(task)._extra_infos
+        hook = (getattr(hook, "__module__", None), getattr(hook, "__qualname__", None))
+        #: the task's extra infos: "block" (the formation task's is_leader and failed, which the
+        #: kernel writes), "none" (the base task's: none) or "hook" (another task's own, called)
+        self._extras = _EXTRA_INFO_HOOKS.get(hook, "hook")
+        self._flag_keys = BLOCK_FLAG_KEYS if self._extras == "block" else BLOCK_FLAG_KEYS[:3]
         self._has_fail = getattr(task, "_fail_time", None) is not None
         D = task.sim.state.shape[-1]
         self._no_fail = (False, False, np.zeros(E), np.zeros(E), 0.0, np.zeros((E, D)))
@@ -640,6 +709,12 @@ class FusedStep:
         truncated = np.empty(E, dtype=bool)
         end = np.empty(E, dtype=bool)
         fail = self._fail_args(t_new) if self._has_fail else self._no_fail
+        if self.info_block:
+            fblk = np.empty((E, V, self._n_float + self._n_terms))
+            bblk = np.empty((E, V, len(BLOCK_FLAG_KEYS)), dtype=bool)
+            info = (True, fblk, bblk)
+        else:
+            info = self._no_info
         try:
             if self.parallel:  # fused_step's argument tuples, put together here
                 threaded_step(
@@ -654,11 +729,12 @@ class FusedStep:
                     self._terms_head + (a,) + self._terms_mid + (bits,) + self._terms_bits
                     + (stacked, fout, bout),
                     (step_count,) + self._done_mid + (terminated, truncated, end),
+                    info,
                 )  # fmt: skip
             else:  # the same tuples, put together in the compiled call
                 packed_step(self._packed, dyn, chan, fail, ob, obs, shared, (delta, dist, slot),
                             (a, bits, stacked, fout, bout),
-                            (step_count, terminated, truncated, end))  # fmt: skip
+                            (step_count, terminated, truncated, end), info)  # fmt: skip
         except BaseException:
             if counters is not None:
                 sim.rng.counters[...] = counters
@@ -676,10 +752,20 @@ class FusedStep:
         obs = lay.add_fine(obs, sim, None, None)
         # rewards and infos (the layout of auv_envs.tasks.infos)
         rewards = stacked @ task.weights
-        errors = (ob[..., _Y_E], ob[..., _S_E], ob[..., _PSI_E], ob[..., _DEPTH], ob[..., _V_T])
         terms = term_views(task.term_names, stacked) if task.reward_term_infos else None
-        infos = info_dict(errors, fout[2], bits, delta, dist, bout[2], compiled_safety(fout, bout),
-                          task._extra_infos(None), rewards, terms)  # fmt: skip
+        if self.info_block:  # the infos are views of the block (the same values)
+            ex = self._extras
+            extra = None if ex == "block" else {} if ex == "none" else task._extra_infos(None)
+            infos = block_infos(fblk, bblk, self._n_float, extra, rewards, terms)
+            task.last_info_block = InfoBlock(infos, fblk, bblk, self._float_keys, self._flag_keys,
+                                             task.term_names)  # fmt: skip
+        else:
+            errors = (ob[..., _Y_E], ob[..., _S_E], ob[..., _PSI_E], ob[..., _DEPTH],
+                      ob[..., _V_T])  # fmt: skip
+            infos = info_dict(errors, fout[2], bits, delta, dist, bout[2],
+                              compiled_safety(fout, bout), task._extra_infos(None), rewards,
+                              terms)  # fmt: skip
+            task.last_info_block = None
         task.last_delta_s, task.last_slot_xyz, task.last_terms = delta, slot, stacked
         infos["reached_end"] = end
         return obs, rewards, terminated, truncated, infos

@@ -5,7 +5,25 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["compiled_safety", "info_dict", "term_views"]
+__all__ = [
+    "BLOCK_FLAG_KEYS",
+    "BLOCK_FLOAT_KEYS",
+    "InfoBlock",
+    "block_infos",
+    "compiled_safety",
+    "info_dict",
+    "term_views",
+]
+
+#: the float columns of an :class:`InfoBlock` (``min_separation_m`` only with more than one
+#: vehicle), in the batched infos' order; the unweighted reward terms follow them
+BLOCK_FLOAT_KEYS = (
+    "cross_track_error", "along_track_error", "heading_error", "depth_error", "speed",
+    "distance_to_target", "bits_sent", "formation_error", "slot_distance", "altitude_m",
+    "min_separation_m",
+)  # fmt: skip
+#: the flag columns of an :class:`InfoBlock`, in the batched infos' order
+BLOCK_FLAG_KEYS = ("lost", "grounded", "collision", "is_leader", "failed")
 
 
 def info_dict(errors, distance, bits, delta_s, slot_dist, lost, safety, extra, rewards, terms):
@@ -51,3 +69,36 @@ def term_views(term_names, stacked: np.ndarray) -> dict[str, np.ndarray]:
     if len(term_names) != t.shape[0]:
         raise ValueError(f"{len(term_names)} term names for {t.shape[0]} reward terms")
     return {name: t[j] for j, name in enumerate(term_names)}  # (no iterator: its end is slow)
+
+
+class InfoBlock:
+    """One step's per-agent infos in two blocks the compiled step writes (``auv_envs.tasks.fused``):
+    ``floats (num_envs, n_agents, len(float_keys) + n_terms)`` float64, the infos of
+    ``float_keys`` then the unweighted reward terms in ``term_names`` order, and ``flags
+    (num_envs, n_agents, 5)`` bool, :data:`BLOCK_FLAG_KEYS`. ``infos`` is the batched infos dict
+    whose arrays of ``float_keys`` and ``flag_keys`` are views of these columns (``flag_keys``:
+    the flags that are, of :data:`BLOCK_FLAG_KEYS`): an adapter that finds ``block.infos is
+    infos`` may read an agent's infos as one row of each block."""
+
+    __slots__ = ("flag_keys", "flags", "float_keys", "floats", "infos", "term_names")
+
+    def __init__(self, infos, floats, flags, float_keys, flag_keys, term_names):
+        self.infos, self.floats, self.flags = infos, floats, flags
+        self.float_keys, self.flag_keys, self.term_names = float_keys, flag_keys, term_names
+
+
+def block_infos(floats: np.ndarray, flags: np.ndarray, n_float: int, extra, rewards, terms):
+    """:func:`info_dict` of the views of an :class:`InfoBlock`'s ``floats`` (its first
+    ``n_float`` columns: :data:`BLOCK_FLOAT_KEYS`, ``min_separation_m`` only when ``n_float``
+    is 11) and ``flags``; ``extra``: the task's extra infos (None: the block's ``is_leader`` and
+    ``failed``)."""
+    f = floats.transpose(2, 0, 1)
+    b = flags.transpose(2, 0, 1)
+    safety = {"altitude_m": f[9], "grounded": b[1]}
+    if n_float > 10:
+        safety["min_separation_m"] = f[10]
+    safety["collision"] = b[2]
+    if extra is None:
+        extra = {"is_leader": b[3], "failed": b[4]}
+    return info_dict((f[0], f[1], f[2], f[3], f[4]), f[5], f[6], f[7], f[8], b[0], safety, extra,
+                     rewards, terms)  # fmt: skip
