@@ -241,6 +241,11 @@ class _InfoPlan:
 
 
 def _plan(infos: dict, term_names: tuple[str, ...], block=None) -> _InfoPlan:
+    if block is not None and block.layout is not None:  # the block's infos keys: one object
+        plan = block.layout.cache.get(term_names)
+        if plan is None:
+            plan = block.layout.cache[term_names] = _InfoPlan(infos, term_names, block)
+        return plan
     layout = None if block is None else (block.float_keys, block.flag_keys, block.floats.shape)
     key = (tuple(infos), term_names, layout)
     plan = _PLANS.get(key)

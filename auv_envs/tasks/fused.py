@@ -65,6 +65,7 @@ from auv_envs.tasks.coverage import _update_kernel, _update_parallel
 from auv_envs.tasks.infos import (
     BLOCK_FLAG_KEYS,
     BLOCK_FLOAT_KEYS,
+    BlockLayout,
     InfoBlock,
     block_infos,
     compiled_safety,
@@ -495,6 +496,9 @@ class FusedStep:
         #: kernel writes), "none" (the base task's: none) or "hook" (another task's own, called)
         self._extras = _EXTRA_INFO_HOOKS.get(hook, "hook")
         self._flag_keys = BLOCK_FLAG_KEYS if self._extras == "block" else BLOCK_FLAG_KEYS[:3]
+        #: the blocks' layout (the infos' keys are the same at every step but for a task's own
+        #: extra infos): a new one whenever the block's shape changes
+        self._block_layout = self._block_shape = None
         self._has_fail = getattr(task, "_fail_time", None) is not None
         D = task.sim.state.shape[-1]
         self._no_fail = (False, False, np.zeros(E), np.zeros(E), 0.0, np.zeros((E, D)))
@@ -628,6 +632,9 @@ class FusedStep:
         self._done_mid = (max_steps, bool(task.terminate_on_grounding),
                           bool(task.terminate_on_collision))  # fmt: skip
         self._n_terms = task._codes.shape[0]
+        shape = (E, V, self._n_float + self._n_terms)
+        if self._extras != "hook" and shape != self._block_shape:
+            self._block_layout, self._block_shape = BlockLayout(), shape
         ch = sim.channel
         if ch is None:
             nc = self._no_channel
@@ -758,7 +765,7 @@ class FusedStep:
             extra = None if ex == "block" else {} if ex == "none" else task._extra_infos(None)
             infos = block_infos(fblk, bblk, self._n_float, extra, rewards, terms)
             task.last_info_block = InfoBlock(infos, fblk, bblk, self._float_keys, self._flag_keys,
-                                             task.term_names)  # fmt: skip
+                                             task.term_names, self._block_layout)  # fmt: skip
         else:
             errors = (ob[..., _Y_E], ob[..., _S_E], ob[..., _PSI_E], ob[..., _DEPTH],
                       ob[..., _V_T])  # fmt: skip

@@ -8,6 +8,7 @@ import numpy as np
 __all__ = [
     "BLOCK_FLAG_KEYS",
     "BLOCK_FLOAT_KEYS",
+    "BlockLayout",
     "InfoBlock",
     "block_infos",
     "compiled_safety",
@@ -71,6 +72,16 @@ def term_views(term_names, stacked: np.ndarray) -> dict[str, np.ndarray]:
     return {name: t[j] for j, name in enumerate(term_names)}  # (no iterator: its end is slow)
 
 
+class BlockLayout:
+    """The layout of a fused step's info blocks while their keys and shape stay the same (one
+    object, so an adapter finds its own derived layout in ``cache`` in one look-up)."""
+
+    __slots__ = ("cache",)
+
+    def __init__(self):
+        self.cache: dict = {}
+
+
 class InfoBlock:
     """One step's per-agent infos in two blocks the compiled step writes (``auv_envs.tasks.fused``):
     ``floats (num_envs, n_agents, len(float_keys) + n_terms)`` float64, the infos of
@@ -78,13 +89,16 @@ class InfoBlock:
     (num_envs, n_agents, 5)`` bool, :data:`BLOCK_FLAG_KEYS`. ``infos`` is the batched infos dict
     whose arrays of ``float_keys`` and ``flag_keys`` are views of these columns (``flag_keys``:
     the flags that are, of :data:`BLOCK_FLAG_KEYS`): an adapter that finds ``block.infos is
-    infos`` may read an agent's infos as one row of each block."""
+    infos`` may read an agent's infos as one row of each block. ``layout``: a
+    :class:`BlockLayout`, the same object for every step whose infos have the same keys, or
+    None where the task's own extra infos may change them."""
 
-    __slots__ = ("flag_keys", "flags", "float_keys", "floats", "infos", "term_names")
+    __slots__ = ("flag_keys", "flags", "float_keys", "floats", "infos", "layout", "term_names")
 
-    def __init__(self, infos, floats, flags, float_keys, flag_keys, term_names):
+    def __init__(self, infos, floats, flags, float_keys, flag_keys, term_names, layout=None):
         self.infos, self.floats, self.flags = infos, floats, flags
         self.float_keys, self.flag_keys, self.term_names = float_keys, flag_keys, term_names
+        self.layout = layout
 
 
 def block_infos(floats: np.ndarray, flags: np.ndarray, n_float: int, extra, rewards, terms):
@@ -92,13 +106,15 @@ def block_infos(floats: np.ndarray, flags: np.ndarray, n_float: int, extra, rewa
     ``n_float`` columns: :data:`BLOCK_FLOAT_KEYS`, ``min_separation_m`` only when ``n_float``
     is 11) and ``flags``; ``extra``: the task's extra infos (None: the block's ``is_leader`` and
     ``failed``)."""
+    # (the column views by unpacking: one C loop rather than an indexing call per column)
     f = floats.transpose(2, 0, 1)
-    b = flags.transpose(2, 0, 1)
-    safety = {"altitude_m": f[9], "grounded": b[1]}
+    *errors, distance, bits, delta_s, slot_dist, altitude = f[:10]
+    lost, grounded, collision, is_leader, failed = flags.transpose(2, 0, 1)
+    safety = {"altitude_m": altitude, "grounded": grounded}
     if n_float > 10:
         safety["min_separation_m"] = f[10]
-    safety["collision"] = b[2]
+    safety["collision"] = collision
     if extra is None:
-        extra = {"is_leader": b[3], "failed": b[4]}
-    return info_dict((f[0], f[1], f[2], f[3], f[4]), f[5], f[6], f[7], f[8], b[0], safety, extra,
-                     rewards, terms)  # fmt: skip
+        extra = {"is_leader": is_leader, "failed": failed}
+    return info_dict(errors, distance, bits, delta_s, slot_dist, lost, safety, extra, rewards,
+                     terms)  # fmt: skip
