@@ -313,9 +313,9 @@ class BaseTask:
             if not self.reward_term_infos:
                 del infos["reward_terms"]
             self.last_info_block = None
-        done = terminated | truncated
-        if done.any():  # the episode's inspection coverage, (num_envs,) arrays, NaN elsewhere
-            infos["coverage"] = self.coverage.summary(done)
+        if terminated.any() or truncated.any():  # the episode's inspection coverage,
+            # (num_envs,) arrays, NaN elsewhere
+            infos["coverage"] = self.coverage.summary(terminated | truncated)
         return obs, rewards, terminated, truncated, infos
 
     def _fused_step(self) -> FusedStep | None:
