@@ -39,7 +39,9 @@ leads): with
 no lower-numbered vehicle is alive, the follower itself leads: it flies its own lane at the
 mission speed (the fallback above) and opens its transmit gate, broadcasting its generalised
 along-path length. The lanes stay as they are, so the fleet keeps the lanes' lateral clearance
-from a stopped leader. The commands come from
+from a stopped leader. With the env's ``observed_senders="leader"`` a follower observes the
+leader only: once the leader has been missing for ``leader_timeout_s`` every follower leads
+itself (its own lane at the mission speed). The commands come from
 :class:`auv_envs.control.fleet_controller.FleetController` (dynamic level: through
 ``DynamicModel.inner_loop``) and are mapped back to normalised actions by the inverse of the
 env's action map. The leading vehicle opens its transmit gate at every step (the paper's
@@ -257,6 +259,7 @@ class AnalyticCore:
         self._cols = [ix[n] for n in ("s_e", "y_e", "psi_e", "u", "v", "r", "curvature", "s")]
         self._scales = sc[self._cols]
         self._msg = layout.shared_start if layout.shared and self.n_vehicles > 1 else None
+        self._n_slots = getattr(layout, "n_message_slots", self.n_vehicles - 1)
         # learned mode: the message is s / arc_scale; arc_length mode: sigma / arc_scale
         self._msg_scale = layout.arc_scale_m
         self._s_col = ix["s"]
@@ -510,7 +513,9 @@ class AnalyticCore:
         value, age = np.zeros(n), np.zeros(n)
         never = np.zeros(n, dtype=bool)
         found = np.zeros(n, dtype=bool)
-        for k in range(self.n_vehicles - 1):  # lower-numbered vehicle k sits in message slot k
+        # lower-numbered vehicle k sits in message slot k (observed_senders="leader": the
+        # leader alone, slot 0: no follower can lead another one)
+        for k in range(self._n_slots):
             col = self._msg + 3 * k
             v_k = x[:, col] * self._msg_scale
             a_k = x[:, col + 1] * AGE_SCALE

@@ -142,6 +142,7 @@ class BaseTask:
             self.shared_observation,
             learned_message,
             options.fine_error_scale_m,
+            getattr(options, "observed_senders", "all"),
         )
         self.action_map = ActionMap(self.sim.model, transmit_gate, learned_message)
         self.obs_dim, self.act_dim = self.layout.dim, self.action_map.dim

@@ -45,6 +45,16 @@ Shared part (formation only), appended in this order:
   defaults), bound +-1, exact: constants of the mission so that a follower can compute
   Delta s = g_n(s_1 - l0) - s with ``s`` of the own part.
 
+With the option ``observed_senders="leader"`` (default ``"all"``: the blocks above) the shared
+part holds one block only, the leader's (vehicle 0): ``msg_0``, ``age_0``, ``never_0``, then
+``lane_d``, ``lane_l0``, five components whatever the fleet's size, so that one follower policy
+flies fleets of any size. The leader's own row holds what it received from itself: nothing
+(``msg_0`` 0, ``age_0`` the time since the start, ``never_0`` 1). The lane scale is then at
+least :data:`LEADER_LANE_SCALE_M` (32 m, the outer lanes of six followers at the default 7 m
+spacing are at +-21 m), so that ``lane_d`` and ``lane_l0`` mean the same in a fleet of 2, 4 or
+6 followers. The followers hear nothing from one another: after a leader failure none can
+coordinate with the follower that takes the lead, and each then keeps its own slot pace.
+
 Fine error features (only with the option ``fine_error_scale_m=f``), appended last, after the
 shared part, so that every other index is unchanged:
 
@@ -97,7 +107,13 @@ from auv_envs.core.message_age import AGE_BOUND, AGE_SCALE
 from auv_envs.core.simulator import Simulator, observables_of
 from auv_envs.tasks import kernels as tk
 
-__all__ = ["ObservationLayout", "PathSampler", "power_of_two_at_least"]
+__all__ = [
+    "LEADER_LANE_SCALE_M",
+    "OBSERVED_SENDERS",
+    "ObservationLayout",
+    "PathSampler",
+    "power_of_two_at_least",
+]
 
 ERR_SCALE = 16.0
 PSI_SCALE = 4.0
@@ -107,6 +123,10 @@ YAW_RATE_SCALE = 0.25
 CURV_SCALE = 1.0 / 16.0
 DEPTH_SCALE = 16.0
 FINE_COURSE_DISTANCE_M = 5.0  # psi_e_fine = tanh(psi_e / (f / this))
+#: whose message blocks the shared part holds: every other vehicle's, or the leader's only
+OBSERVED_SENDERS = ("all", "leader")
+#: the smallest lane scale (m) with ``observed_senders="leader"`` (a power of two)
+LEADER_LANE_SCALE_M = 32.0
 
 
 class PathSampler:
@@ -175,6 +195,8 @@ class ObservationLayout:
         shared: append the formation's shared part.
         learned_message: the message values are raw action values (no arc-length scaling).
         fine_error_scale_m: append the fine error features at this scale (m); None: none.
+        observed_senders: ``"all"``: one message block per other vehicle; ``"leader"``: the
+            leader's block only (a shared part of fixed size, see the module docstring).
     """
 
     def __init__(
@@ -185,7 +207,12 @@ class ObservationLayout:
         shared: bool,
         learned_message: bool = False,
         fine_error_scale_m: float | None = None,
+        observed_senders: str = "all",
     ):
+        if observed_senders not in OBSERVED_SENDERS:
+            raise ValueError(
+                f"observed_senders must be one of {OBSERVED_SENDERS}, got {observed_senders!r}"
+            )
         cfg = sim.config
         V = sim.n_vehicles
         self.n_agents = V
@@ -193,7 +220,11 @@ class ObservationLayout:
         lengths = np.concatenate([sim.bank.lengths, sim.pipeline_bank.lengths])
         self.arc_scale_m = power_of_two_at_least(lengths.max())
         offs = np.abs(np.concatenate([sim.lateral_offsets, sim.along_track_offsets]))
+        self.observed_senders = observed_senders
+        leader_only = observed_senders == "leader" and V > 1
         self.lane_scale_m = power_of_two_at_least(offs.max())
+        if leader_only:
+            self.lane_scale_m = max(self.lane_scale_m, LEADER_LANE_SCALE_M)
         self.preview_m = np.asarray(preview_m, dtype=float)
         self._paths = PathSampler(sim.bank)
         eb = 2.0 * lost_distance_m / ERR_SCALE
@@ -229,15 +260,21 @@ class ObservationLayout:
         self.shared = bool(shared)
         self.learned_message = bool(learned_message)
         self.message_scale = 1.0 if learned_message else self.arc_scale_m
-        # per receiver i, the other agents j != i in order
-        others = np.array([[j for j in range(V) if j != i] for i in range(V)], dtype=np.intp)
-        self.others = others.reshape(V, V - 1)
-        self._snd = self.others  # (V, V-1) sender index
-        self._rcv = np.repeat(np.arange(V)[:, None], V - 1, axis=1)
+        # per receiver i, the sender of each message block: the other agents j != i in order,
+        # or the leader alone (its own row then reads the empty diagonal link: never received)
+        if leader_only:
+            others = np.zeros((V, 1), dtype=np.intp)
+        else:
+            others = np.array([[j for j in range(V) if j != i] for i in range(V)], dtype=np.intp)
+        self.others = others.reshape(V, -1)
+        #: message blocks of the shared part (V - 1, or 1 with ``observed_senders="leader"``)
+        self.n_message_slots = self.others.shape[1] if shared else 0
+        K = self.others.shape[1]
+        self._snd = self.others  # (V, K) sender index
+        self._rcv = np.repeat(np.arange(V)[:, None], K, axis=1)
         self.shared_start = len(names)
-        self.msg_index = np.zeros((V, max(V - 1, 0)), dtype=np.intp)
         if shared:
-            for k in range(V - 1):
+            for k in range(K):
                 names += [f"msg_{k}", f"age_{k}", f"never_{k}"]
                 scales += [self.message_scale, AGE_SCALE, 1.0]
                 low += [-1.0, 0.0, 0.0]
@@ -281,8 +318,13 @@ class ObservationLayout:
 
     def message_slot(self, receiver: int, sender: int) -> int:
         """Observation index of ``msg_k`` holding what ``receiver`` got from ``sender``."""
-        k = int(np.flatnonzero(self.others[receiver] == sender)[0])
-        return self.shared_start + 3 * k
+        hit = np.flatnonzero(self.others[receiver] == sender)
+        if not self.shared or hit.size == 0 or receiver == sender:
+            raise ValueError(
+                f"the observation of vehicle {receiver} holds no message from vehicle {sender} "
+                f"(observed_senders={self.observed_senders!r})"
+            )
+        return self.shared_start + 3 * int(hit[0])
 
     def build(self, sim: Simulator, rows=None, ob=None) -> np.ndarray:
         """The observation array ``(num_envs, n_agents, dim)`` of the simulator's current state
@@ -398,13 +440,14 @@ class ObservationLayout:
         lane = np.broadcast_to(self._lane, (E, V, 2))
         if V == 1:
             return np.array(lane)
-        rx = _age_reference_s(ch)[:, self._snd, self._rcv]  # (E, V, V-1)
+        K = self.n_message_slots
+        rx = _age_reference_s(ch)[:, self._snd, self._rcv]  # (E, V, K)
         never = rx == -np.inf
         val = ch.last_value[:, self._snd, self._rcv]
-        blk = np.empty((E, V, V - 1, 3))
+        blk = np.empty((E, V, K, 3))
         blk[..., 0] = np.where(never, 0.0, np.clip(val / self.message_scale, -1.0, 1.0))
         # never received: no information since the episode began, so the age is t itself
         age = (sim.time_s[:, None, None] - np.where(never, 0.0, rx)) / AGE_SCALE
         blk[..., 1] = np.clip(age, 0.0, AGE_BOUND)
         blk[..., 2] = never
-        return np.concatenate([blk.reshape(E, V, 3 * (V - 1)), lane], axis=-1)
+        return np.concatenate([blk.reshape(E, V, 3 * K), lane], axis=-1)

@@ -58,7 +58,10 @@ Formation keywords: ``n_followers``; ``lateral_offsets_m``, ``altitudes_m``,
 ``ChannelConfig`` fields overriding :func:`default_channel` (or a preset, with ``"preset":
 NAME``), or a ``ChannelConfig``; see
 :mod:`auv_envs.core.modem`; the default is :func:`default_channel`, the paper's scenario with
-range delay); ``message_mode`` (``"arc_length"`` | ``"learned"``);
+range delay); ``message_mode`` (``"arc_length"`` | ``"learned"``); ``observed_senders``
+(``"all"``, the default: the shared observation holds one message block per other vehicle, so
+its size grows with the fleet; ``"leader"``: the leader's block only, the same size for any
+fleet, for one follower policy flying fleets of any size; :mod:`auv_envs.tasks.observations`);
 ``transmit_gate`` (bool); ``follower_transmit`` (bool, default True in ``formation_v0`` and
 ``FormationFollower-v0``, False in the training configs' follower env kinds: with False every
 follower's gate component is ignored, so a follower sends nothing unless it has taken the lead
@@ -105,6 +108,7 @@ from auv_envs.core.validation import (
     coerce_fields,
 )
 from auv_envs.tasks.coverage import CameraConfig
+from auv_envs.tasks.observations import OBSERVED_SENDERS
 from auv_envs.tasks.rewards import FormationRewardWeights, PipelineRewardWeights, weights_from
 
 __all__ = [
@@ -119,7 +123,7 @@ LEADER_FAILURE_MODES = ("stop", "silent")
 DEFAULT_PREVIEW_M = (5.0, 10.0, 20.0, 40.0)
 #: options that change only what agents observe, never the simulated episode: a trained model's
 #: values of them are applied to an evaluation scenario (``baselines.benchmark``)
-OBSERVATION_OPTIONS = ("curvature_preview_m", "fine_error_scale_m")
+OBSERVATION_OPTIONS = ("curvature_preview_m", "fine_error_scale_m", "observed_senders")
 #: env options of the training configs' follower env kinds (``formation_follower``,
 #: ``formation_shared`` and ``formation_residual``: ``train.config``) where a config does not
 #: give them: the followers' transmit gates are masked, so they send nothing
@@ -450,6 +454,9 @@ class FormationOptions(_TaskOptions):
             ``transmit_gate=False``); the leader's gate is obeyed. The training configs'
             follower env kinds (``formation_follower``, ``formation_shared``,
             ``formation_residual``) default to ``False`` (``baselines.env_options``).
+        observed_senders: whose message blocks the shared observation holds: ``"all"``
+            (default) every other vehicle's, ``"leader"`` the leader's only (an observation
+            whose size does not depend on the fleet's; :mod:`auv_envs.tasks.observations`).
         broadcast_period_s: ``None``: an agent may transmit every step; a multiple of ``dt_s``:
             only at the steps where ``t`` is a multiple of it (``1.0``: the 1 Hz broadcast).
             Requests at other steps are not sent (and cost nothing).
@@ -461,6 +468,7 @@ class FormationOptions(_TaskOptions):
     message_mode: str = "arc_length"
     transmit_gate: bool = True
     follower_transmit: bool = True
+    observed_senders: str = "all"
     broadcast_period_s: float | None = None
     collision_distance_m: float = 2.0
     near_miss_distance_m: float = 5.0
@@ -504,6 +512,7 @@ class FormationOptions(_TaskOptions):
                 f"channel budget bandwidth_bps must be > 0 bit/s, got {sim.channel.bandwidth_bps}"
             )
         check_choice("message_mode", self.message_mode, MESSAGE_MODES)
+        check_choice("observed_senders", self.observed_senders, OBSERVED_SENDERS)
         if self.message_mode == "learned" and sim.channel.quantization == "uniform":
             if sim.channel.value_min > -1.0 or sim.channel.value_max < 1.0:
                 raise ValueError(

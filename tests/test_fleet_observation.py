@@ -1,0 +1,169 @@
+"""``observed_senders="leader"``: a shared observation whose size does not grow with the fleet.
+
+The shared part then holds the leader's message block and the own lane only, so one follower
+policy flies fleets of 2, 4 and 6 followers; the NumPy reference, the compiled builder and the
+fused step give it bit for bit; the analytic law reads it as it reads the default layout."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from conftest import assert_same
+
+import auv_envs  # noqa: F401
+from agents import AnalyticPolicy
+from auv_envs import formation_v0
+from auv_envs.core.message_age import AGE_SCALE
+from auv_envs.tasks import kernels as tk
+from auv_envs.tasks.formation import FormationTask
+from auv_envs.tasks.fused import FusedStep
+from auv_envs.tasks.observations import LEADER_LANE_SCALE_M
+from auv_envs.tasks.options import FormationFollowerOptions, FormationOptions
+
+SHARED = ("msg_0", "age_0", "never_0", "lane_d", "lane_l0")
+
+
+def _task(n_followers: int, n_envs: int = 3, **kw) -> FormationTask:
+    kw.setdefault("max_cycles", 70)
+    opts = FormationOptions.from_kwargs(
+        n_followers=n_followers, position_noise_m=1.0, heading_noise_rad=0.2, **kw
+    )
+    return FormationTask(opts, n_envs)
+
+
+def test_observation_size_does_not_depend_on_the_fleet():
+    dims, bounds = set(), set()
+    for n in (2, 4, 6):
+        lay = _task(n, 1, observed_senders="leader", fine_error_scale_m=0.5).layout
+        assert lay.names[lay.shared_start : lay.shared_start + 5] == SHARED
+        assert lay.n_message_slots == 1 and lay.lane_scale_m == LEADER_LANE_SCALE_M
+        dims.add(lay.dim)
+        bounds.add((tuple(lay.low), tuple(lay.high)))
+    assert len(dims) == 1 and len(bounds) == 1
+    # the default keeps one block per other vehicle: it grows with the fleet
+    assert len({_task(n, 1).layout.dim for n in (2, 4, 6)}) == 3
+
+
+@pytest.mark.parametrize("make", [
+    lambda: FormationOptions.from_kwargs(observed_senders="nearest"),
+    lambda: FormationFollowerOptions.from_kwargs(observed_senders=1),
+    lambda: formation_v0.parallel_env(observed_senders="Leader"),
+    lambda: gym.make("auv_envs/FormationFollower-v0", observed_senders="neighbours"),
+])  # fmt: skip
+def test_bad_value_is_named(make):
+    words = r"observed_senders must be (one of \('all', 'leader'\)|a string)"
+    with pytest.raises(ValueError, match=words):
+        make()
+
+
+def _fly(task: FormationTask, steps: int, seed: int = 3):
+    """Per step copies of (obs, rewards, terminated, truncated, infos) under random actions,
+    ended episodes reset (the same draws for every task of the same fleet)."""
+    rng = np.random.default_rng(seed)
+    E = task.num_envs
+    out = [task.reset(seeds=np.arange(E))[0].copy()]
+    for k in range(steps):
+        a = rng.uniform(-1.2, 1.2, (E, task.n_agents, task.act_dim))
+        step = task.step(a)
+        out.append(tuple(_copy(x) for x in step))
+        done = step[2] | step[3]
+        if done.any():
+            task.reset_rows(1000 + k + np.arange(int(done.sum())), done)
+    return out
+
+
+def _copy(x):
+    if isinstance(x, dict):
+        return {k: _copy(v) for k, v in x.items()}
+    return np.array(x, copy=True)
+
+
+CASES = [
+    {"n_followers": 2},
+    {"n_followers": 4, "channel": "nanomodem", "transmit_gate": True, "fine_error_scale_m": 0.5},
+    {"n_followers": 6, "channel": {"preset": "nanomodem", "timestamped": True}},
+    {"n_followers": 2, "message_mode": "learned", "broadcast_period_s": 1.0},
+    {"n_followers": 4, "leader_failure_time": 1.0, "leader_timeout_s": 2.0},
+]
+
+
+@pytest.mark.skipif(not tk.HAVE_NUMBA, reason="numba not installed")
+@pytest.mark.parametrize("kw", CASES)
+def test_numpy_compiled_and_fused_paths_agree_bit_for_bit(kw):
+    kw = {**kw, "observed_senders": "leader"}
+    n = kw.pop("n_followers")
+    fused = _task(n, **kw)
+    staged = _task(n, **kw)
+    staged.use_fused_step = False
+    ref = _task(n, backend="numpy", **kw)
+    ref.use_fused_step = False
+    ref.sim.channel.use_kernel = False
+    runs = [_fly(t, 120) for t in (fused, staged, ref)]
+    assert isinstance(fused._fused, FusedStep) and staged._fused is None
+    assert ref.sim.backend == "numpy" and not ref.layout._use_kernel
+    assert any(bool(s[2].any() or s[3].any()) for s in runs[2][1:]), "no episode ended"
+    for other in runs[:2]:
+        for k, (x, y) in enumerate(zip(other, runs[2], strict=True)):
+            for i, (u, w) in enumerate(zip(x, y, strict=True) if k else [(x, y)]):
+                assert_same(u, w, f"step {k} item {i}")
+
+
+def test_leader_block_is_the_default_layouts_first_block():
+    """Observations only: the same episode under both layouts; the leader-only block equals the
+    default layout's block from the leader (slot 0), the lanes are rescaled, and the leader's
+    own row says it never heard from itself."""
+    kw = {"channel": {"timestamped": True}, "fine_error_scale_m": 0.5}
+    full, lead = _task(4, **kw), _task(4, observed_senders="leader", **kw)
+    a_runs, b_runs = _fly(full, 60), _fly(lead, 60)
+    fl, ll = full.layout, lead.layout
+    f0, l0 = fl.shared_start, ll.shared_start
+    heard, fresh = 0, True  # fresh: no episode has ended yet (time = k dt everywhere)
+    for k, (a, b) in enumerate(zip(a_runs, b_runs, strict=True)):
+        oa, ob = (a, b) if k == 0 else (a[0], b[0])
+        np.testing.assert_array_equal(oa[..., :f0], ob[..., :l0])  # the own part
+        np.testing.assert_array_equal(oa[..., fl._fine_start :], ob[..., ll._fine_start :])
+        np.testing.assert_array_equal(oa[:, 1:, f0 : f0 + 3], ob[:, 1:, l0 : l0 + 3])
+        lane = oa[..., f0 + 3 * fl.n_message_slots :][..., :2] * fl.lane_scale_m
+        np.testing.assert_array_equal(lane, ob[..., l0 + 3 : l0 + 5] * ll.lane_scale_m)
+        np.testing.assert_array_equal(ob[:, 0, l0], 0.0)  # the leader hears nothing of itself
+        np.testing.assert_array_equal(ob[:, 0, l0 + 2], 1.0)
+        heard += int((ob[:, 1:, l0 + 2] == 0.0).sum())
+        if fresh:  # the leader's own age: the time since the start
+            t = k * lead.sim.config.dt_s
+            np.testing.assert_allclose(ob[:, 0, l0 + 1], t / AGE_SCALE, rtol=1e-12)
+        fresh = fresh and (k == 0 or not (b[2].any() or b[3].any()))
+    assert heard > 0, "nothing was ever received"
+    with pytest.raises(ValueError, match="holds no message from vehicle 1"):
+        ll.message_slot(2, 1)
+    assert ll.message_slot(3, 0) == l0 and fl.message_slot(3, 0) == f0
+
+
+@pytest.mark.parametrize("n_followers", [2, 6])
+def test_analytic_law_flies_the_same_episode_from_either_layout(n_followers):
+    """The analytic law coordinates with the leader's block in both layouts: without a leader
+    failure its actions, and so the episodes, are the same."""
+    kw = {"channel": "nanomodem", "max_cycles": 150}
+    tasks = [_task(n_followers, 2, **kw), _task(n_followers, 2, observed_senders="leader", **kw)]
+    pols = [AnalyticPolicy(t, variant="feedforward") for t in tasks]
+    obs = [t.reset(seeds=[5, 6])[0] for t in tasks]
+    for _ in range(150):
+        acts = [p.act(o) for p, o in zip(pols, obs, strict=True)]
+        np.testing.assert_array_equal(acts[0], acts[1])
+        steps = [t.step(a) for t, a in zip(tasks, acts, strict=True)]
+        obs = [s[0] for s in steps]
+        np.testing.assert_array_equal(steps[0][1], steps[1][1])
+        if steps[0][2].any() or steps[0][3].any():
+            break
+    np.testing.assert_array_equal(tasks[0].sim.state, tasks[1].sim.state)
+
+
+def test_follower_env_takes_the_option():
+    shapes = set()
+    for n in (2, 4, 6):
+        env = gym.make("auv_envs/FormationFollower-v0", n_followers=n, observed_senders="leader")
+        obs, _ = env.reset(seed=0)
+        shapes.add(obs.shape)
+        assert env.observation_space.contains(obs)
+        env.close()
+    assert len(shapes) == 1
