@@ -12,13 +12,14 @@ import numpy as np
 import pytest
 
 from auv_envs import formation_v0
+from auv_envs.core import state as st
 
 pytest.importorskip("stable_baselines3")
 
 from agents import AnalyticCore  # noqa: E402
 from agents.residual import ResidualSpec, compose  # noqa: E402
 from agents.trained import TrainedPolicy, policy_options_of  # noqa: E402
-from baselines.env_factory import make_task  # noqa: E402
+from baselines.env_factory import make_eval_task, make_task  # noqa: E402
 from train import train_sb3  # noqa: E402
 from train.config import CONFIG_DIR, load_config, resolve_config  # noqa: E402
 
@@ -48,6 +49,18 @@ def test_config_trains_a_fixed_size_observation(run):
     result = json.loads((run / "eval.json").read_text())
     assert result["policies"]["trained"]["mean_abs_delta_s_m"] is not None
     assert policy_options_of(run)["observed_senders"] == "leader"
+
+
+def test_training_starts_keep_the_vehicles_apart():
+    """The config's start draw (slots anywhere along a pipeline of the bank, start noise) never
+    puts two vehicles within the collision distance at reset."""
+    cfg = resolve_config(load_config(CONFIG))
+    task = make_eval_task("formation_residual", 64, cfg["env"]["options"])
+    task.reset(seeds=np.arange(64))
+    xy = task.sim.state[..., [st.X, st.Y]]
+    gap = np.linalg.norm(xy[:, :, None] - xy[:, None], axis=-1)
+    gap[:, np.arange(7), np.arange(7)] = np.inf
+    assert gap.min() > task.collision_distance_m
 
 
 @pytest.mark.parametrize("n_followers", [2, 4, 6])

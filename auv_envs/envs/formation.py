@@ -40,7 +40,9 @@ Per agent ``Box(low, high, (29,), float64)`` at the defaults (:mod:`auv_envs.tas
 | 10 | curvature at target | 1/16 1/m | 23, 26 | never received from k | 1 |
 | 11-14 | curvature 5, 10, 20, 40 m ahead | 1/16 1/m | 27, 28 | lane d, l0 (m) | lane_scale_m |
 
-The other agents k are listed in ``possible_agents`` order, skipping the observer.
+The other agents k are listed in ``possible_agents`` order, skipping the observer. With
+``observed_senders="leader"`` the shared part holds the leader's block only (msg, age, never),
+then the lane: ``(26,)`` at the defaults, the same for any number of followers.
 
 ## Rewards
 

@@ -21,7 +21,10 @@ transmit gate (``transmit_gate=True``, transmit when > 0; ignored with
 ``Box(low, high, (29,), float64)`` at the defaults: the own part (21 components, see
 :mod:`auv_envs.envs.pipeline_following`) and the shared part: for the leader and the other
 follower, the latest received value / arc_scale_m, its age / 4 s and a never-received flag, then
-the agent's lane (d, l0) / lane_scale_m (:mod:`auv_envs.tasks.observations`).
+the agent's lane (d, l0) / lane_scale_m (:mod:`auv_envs.tasks.observations`). The shared part
+grows by three components per follower; with ``observed_senders="leader"`` it holds the
+leader's block and the lane only (``(26,)`` for any fleet size), so that one follower policy
+flies fleets of any size.
 
 ## Rewards
 

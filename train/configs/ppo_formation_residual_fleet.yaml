@@ -9,8 +9,9 @@
 # 2- and 4-follower fleets, and the same model flies 2, 4 and 6 followers
 # (docs/learning.md, "One follower policy for any fleet size").
 # Randomised per episode: the pipeline (a bank of 16 random-curvature pipelines beside the
-# paper's), the start (anywhere along the pipeline, 2 m / 0.3 rad noise around the slots: the
-# 5 m of the robust config can start two vehicles within the 2 m collision distance), a
+# paper's), the start (anywhere along the pipeline, 1.5 m / 0.3 rad noise around the slots: two
+# vehicles 7 m apart start at least 7 - 2 x 1.5 x sqrt(2) = 2.76 m apart, beyond the 2 m
+# collision distance, which the 5 m of the robust config did not keep), a
 # Gauss-Markov current of mean 0-0.3 m/s in any direction, random inspection stops. Not
 # randomised: the channel (one preset per env, no per-episode draw) and leader failures (one
 # fixed time for every sub-env).
@@ -35,7 +36,7 @@ env:
     start: {positions_m: null}
     start_arc_length_m: random
     episode_length_s: 120.0
-    position_noise_m: 2.0
+    position_noise_m: 1.5
     heading_noise_rad: 0.3
     speed_noise_mps: 0.1
     current: {mean_speed_range_mps: [0.0, 0.3], mean_direction_range_rad: [0.0, 6.2831853],
