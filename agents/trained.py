@@ -398,7 +398,8 @@ class TrainedPolicy:
     @property
     def observation_options(self) -> dict[str, Any]:
         """The model's observation-only env options (``fine_error_scale_m``,
-        ``curvature_preview_m``, when it was trained with them): build its env with them."""
+        ``curvature_preview_m``, ``observed_senders``, when it was trained with them): build
+        its env with them."""
         return observation_options_of(self.config)
 
     def _check_spaces(self, env) -> None:

@@ -15,9 +15,9 @@ from seed ``seed + i``), all episodes of a scenario in one batched task:
   ``formation_shared`` / ``formation_residual`` run (followers from the model, leader analytic),
   a ``formation_follower`` run (its learner from the model, the other vehicles analytic) or a
   ``leader_gate`` run (the analytic law with the learned transmit gate) on the formation ones.
-  A run's observation-only options (``fine_error_scale_m``, ``curvature_preview_m``) are added to
-  the scenario's for that run (the episodes stay the same). A run whose observation or action
-  space does not fit a scenario is skipped with a warning.
+  A run's observation-only options (``fine_error_scale_m``, ``curvature_preview_m``,
+  ``observed_senders``) are added to the scenario's for that run (the episodes stay the same).
+  A run whose observation or action space does not fit a scenario is skipped with a warning.
 
 Metrics per policy and scenario (:mod:`baselines.evaluation`, SI units): mean return (the vehicle's;
 for the formation the mean over the followers), mean, max and steady (the steady window: the last
