@@ -159,6 +159,7 @@ class BaseTask:
             learned_message,
             options.fine_error_scale_m,
             message_fields,
+            getattr(options, "observed_senders", "all"),
         )
         self.action_map = ActionMap(
             self.sim.model, transmit_gate, learned_message, len(message_fields)

@@ -47,7 +47,7 @@ Shared part (formation only), appended in this order:
 
 A message of several values (``message_mode`` ``"arc_length_rate"``, ``"next_stop"``, or
 ``"learned"`` with ``message_size=k > 1``: :mod:`auv_envs.core.messages`) adds its further
-values after the lane, per other agent ``j`` (slot ``k`` as above) and field, in packet order:
+values after the lane, per observed sender (slot ``k`` as above) and field, in packet order:
 ``msg_<k>_<field>`` = the decoded value / scale, clipped to the bound, 0 if never received
 (:meth:`ObservationLayout.extra_slot` gives the index); ``msg_<k>`` keeps the first value.
 
@@ -59,9 +59,20 @@ name                physical quantity (SI)                 scale           bound
 ``msg_k_m<i>``      learned value i (i >= 1)               1               +-1       yes
 ==================  =====================================  ==============  ========  =====
 
-The observation then has ``(V - 1) (M - 1)`` more components (``M`` values per message, ``V``
-vehicles): 31 instead of 29 for the paper's triangle with the rate; 33 with a learned message of
-3 values. ``"arc_length_timestamp"`` adds none: its send time makes ``age_<j>`` the true age.
+The observation then has ``K (M - 1)`` more components (``M`` values per message, ``K``
+observed senders: ``V - 1``, or 1 with ``observed_senders="leader"``): 31 instead of 29 for the
+paper's triangle with the rate; 33 with a learned message of 3 values.
+``"arc_length_timestamp"`` adds none: its send time makes ``age_<j>`` the true age.
+
+With the option ``observed_senders="leader"`` (default ``"all"``: the blocks above) the shared
+part holds one block only, the leader's (vehicle 0): ``msg_0``, ``age_0``, ``never_0``, then
+``lane_d``, ``lane_l0``, five components whatever the fleet's size, so that one follower policy
+flies fleets of any size. The leader's own row holds what it received from itself: nothing
+(``msg_0`` 0, ``age_0`` the time since the start, ``never_0`` 1). The lane scale is then at
+least :data:`LEADER_LANE_SCALE_M` (32 m, the outer lanes of six followers at the default 7 m
+spacing are at +-21 m), so that ``lane_d`` and ``lane_l0`` mean the same in a fleet of 2, 4 or
+6 followers. The followers hear nothing from one another: after a leader failure none can
+coordinate with the follower that takes the lead, and each then keeps its own slot pace.
 
 Fine error features (only with the option ``fine_error_scale_m=f``), appended last, after the
 shared part, so that every other index is unchanged:
@@ -118,7 +129,13 @@ from auv_envs.core.messages import obs_scale, predicted_s1
 from auv_envs.core.simulator import Simulator, observables_of
 from auv_envs.tasks import kernels as tk
 
-__all__ = ["ObservationLayout", "PathSampler", "power_of_two_at_least"]
+__all__ = [
+    "LEADER_LANE_SCALE_M",
+    "OBSERVED_SENDERS",
+    "ObservationLayout",
+    "PathSampler",
+    "power_of_two_at_least",
+]
 
 ERR_SCALE = 16.0
 PSI_SCALE = 4.0
@@ -128,6 +145,10 @@ YAW_RATE_SCALE = 0.25
 CURV_SCALE = 1.0 / 16.0
 DEPTH_SCALE = 16.0
 FINE_COURSE_DISTANCE_M = 5.0  # psi_e_fine = tanh(psi_e / (f / this))
+#: whose message blocks the shared part holds: every other vehicle's, or the leader's only
+OBSERVED_SENDERS = ("all", "leader")
+#: the smallest lane scale (m) with ``observed_senders="leader"`` (a power of two)
+LEADER_LANE_SCALE_M = 32.0
 
 
 class PathSampler:
@@ -197,7 +218,9 @@ class ObservationLayout:
         learned_message: the message values are raw action values (no arc-length scaling).
         fine_error_scale_m: append the fine error features at this scale (m); None: none.
         message_fields: the fields of one message (:mod:`auv_envs.core.messages`); every
-            field after the first adds ``msg_<k>_<field>`` per other agent, after the lane.
+            field after the first adds ``msg_<k>_<field>`` per observed sender, after the lane.
+        observed_senders: ``"all"``: one message block per other vehicle; ``"leader"``: the
+            leader's block only (a shared part of fixed size, see the module docstring).
     """
 
     def __init__(
@@ -209,7 +232,12 @@ class ObservationLayout:
         learned_message: bool = False,
         fine_error_scale_m: float | None = None,
         message_fields: tuple[str, ...] = ("s_1",),
+        observed_senders: str = "all",
     ):
+        if observed_senders not in OBSERVED_SENDERS:
+            raise ValueError(
+                f"observed_senders must be one of {OBSERVED_SENDERS}, got {observed_senders!r}"
+            )
         cfg = sim.config
         V = sim.n_vehicles
         self.n_agents = V
@@ -217,7 +245,11 @@ class ObservationLayout:
         lengths = np.concatenate([sim.bank.lengths, sim.pipeline_bank.lengths])
         self.arc_scale_m = power_of_two_at_least(lengths.max())
         offs = np.abs(np.concatenate([sim.lateral_offsets, sim.along_track_offsets]))
+        self.observed_senders = observed_senders
+        leader_only = observed_senders == "leader" and V > 1
         self.lane_scale_m = power_of_two_at_least(offs.max())
+        if leader_only:
+            self.lane_scale_m = max(self.lane_scale_m, LEADER_LANE_SCALE_M)
         self.preview_m = np.asarray(preview_m, dtype=float)
         self._paths = PathSampler(sim.bank)
         eb = 2.0 * lost_distance_m / ERR_SCALE
@@ -253,15 +285,21 @@ class ObservationLayout:
         self.shared = bool(shared)
         self.learned_message = bool(learned_message)
         self.message_scale = 1.0 if learned_message else self.arc_scale_m
-        # per receiver i, the other agents j != i in order
-        others = np.array([[j for j in range(V) if j != i] for i in range(V)], dtype=np.intp)
-        self.others = others.reshape(V, V - 1)
-        self._snd = self.others  # (V, V-1) sender index
-        self._rcv = np.repeat(np.arange(V)[:, None], V - 1, axis=1)
+        # per receiver i, the sender of each message block: the other agents j != i in order,
+        # or the leader alone (its own row then reads the empty diagonal link: never received)
+        if leader_only:
+            others = np.zeros((V, 1), dtype=np.intp)
+        else:
+            others = np.array([[j for j in range(V) if j != i] for i in range(V)], dtype=np.intp)
+        self.others = others.reshape(V, -1)
+        #: message blocks of the shared part (V - 1, or 1 with ``observed_senders="leader"``)
+        self.n_message_slots = self.others.shape[1] if shared else 0
+        K = self.others.shape[1]
+        self._snd = self.others  # (V, K) sender index
+        self._rcv = np.repeat(np.arange(V)[:, None], K, axis=1)
         self.shared_start = len(names)
-        self.msg_index = np.zeros((V, max(V - 1, 0)), dtype=np.intp)
         if shared:
-            for k in range(V - 1):
+            for k in range(K):
                 names += [f"msg_{k}", f"age_{k}", f"never_{k}"]
                 scales += [self.message_scale, AGE_SCALE, 1.0]
                 low += [-1.0, 0.0, 0.0]
@@ -276,7 +314,7 @@ class ObservationLayout:
         self.message_fields = tuple(message_fields)
         self.extra_start = len(names)
         extra = self.message_fields[1:] if shared and V > 1 else ()
-        for k in range(V - 1 if extra else 0):
+        for k in range(K if extra else 0):
             for f in extra:
                 sc, bound = obs_scale(f, self.arc_scale_m)
                 names.append(f"msg_{k}_{f}")
@@ -326,10 +364,11 @@ class ObservationLayout:
             return out
         ch = sim.channel
         sel = slice(None) if rows is None else rows
-        val = ch.last_fields[sel][:, self._snd, self._rcv, 1:]  # (E, V, V-1, M-1)
+        val = ch.last_fields[sel][:, self._snd, self._rcv, 1:]  # (E, V, K, M-1)
         never = (_age_reference_s(ch)[sel][:, self._snd, self._rcv] == -np.inf)[..., None]
-        a, b = self.extra_start, self.extra_start + (self.n_agents - 1) * self._n_extra
-        sc = self.scale[a:b].reshape(self.n_agents - 1, self._n_extra)
+        K = self.n_message_slots
+        a, b = self.extra_start, self.extra_start + K * self._n_extra
+        sc = self.scale[a:b].reshape(K, self._n_extra)
         x = np.where(never, 0.0, np.clip(val / sc, self.low[a:b].reshape(sc.shape),
                                          self.high[a:b].reshape(sc.shape)))  # fmt: skip
         out[..., a:b] = x.reshape(x.shape[0], self.n_agents, -1)
@@ -337,8 +376,13 @@ class ObservationLayout:
 
     def message_slot(self, receiver: int, sender: int) -> int:
         """Observation index of ``msg_k`` holding what ``receiver`` got from ``sender``."""
-        k = int(np.flatnonzero(self.others[receiver] == sender)[0])
-        return self.shared_start + 3 * k
+        hit = np.flatnonzero(self.others[receiver] == sender)
+        if not self.shared or hit.size == 0 or receiver == sender:
+            raise ValueError(
+                f"the observation of vehicle {receiver} holds no message from vehicle {sender} "
+                f"(observed_senders={self.observed_senders!r})"
+            )
+        return self.shared_start + 3 * int(hit[0])
 
     def build(self, sim: Simulator, rows=None, ob=None) -> np.ndarray:
         """The observation array ``(num_envs, n_agents, dim)`` of the simulator's current state
@@ -463,13 +507,14 @@ class ObservationLayout:
         lane = np.broadcast_to(self._lane, (E, V, 2))
         if V == 1:
             return np.array(lane)
-        rx = _age_reference_s(ch)[:, self._snd, self._rcv]  # (E, V, V-1)
+        K = self.n_message_slots
+        rx = _age_reference_s(ch)[:, self._snd, self._rcv]  # (E, V, K)
         never = rx == -np.inf
         val = ch.last_value[:, self._snd, self._rcv]
-        blk = np.empty((E, V, V - 1, 3))
+        blk = np.empty((E, V, K, 3))
         blk[..., 0] = np.where(never, 0.0, np.clip(val / self.message_scale, -1.0, 1.0))
         # never received: no information since the episode began, so the age is t itself
         age = (sim.time_s[:, None, None] - np.where(never, 0.0, rx)) / AGE_SCALE
         blk[..., 1] = np.clip(age, 0.0, AGE_BOUND)
         blk[..., 2] = never
-        return np.concatenate([blk.reshape(E, V, 3 * (V - 1)), lane], axis=-1)
+        return np.concatenate([blk.reshape(E, V, 3 * K), lane], axis=-1)

@@ -62,7 +62,10 @@ range delay); ``message_mode`` (``"arc_length"`` | ``"arc_length_rate"`` |
 ``"arc_length_timestamp"`` | ``"next_stop"`` | ``"learned"``: :mod:`auv_envs.core.messages`),
 ``message_size`` (values of a learned message, 1 to 16; the channel's ``message_fields``
 follows the mode and the size, and ``"arc_length_timestamp"`` turns the channel's
-``timestamped`` on);
+``timestamped`` on); ``observed_senders`` (``"all"``, the default: the shared observation
+holds one message block per other vehicle, so its size grows with the fleet; ``"leader"``: the
+leader's block only, the same size for any fleet, for one follower policy flying fleets of any
+size; :mod:`auv_envs.tasks.observations`);
 ``transmit_gate`` (bool); ``follower_transmit`` (bool, default True in ``formation_v0`` and
 ``FormationFollower-v0``, False in the training configs' follower env kinds: with False every
 follower's gate component is ignored, so a follower sends nothing unless it has taken the lead
@@ -115,6 +118,7 @@ from auv_envs.core.validation import (
     coerce_fields,
 )
 from auv_envs.tasks.coverage import CameraConfig
+from auv_envs.tasks.observations import OBSERVED_SENDERS
 from auv_envs.tasks.rewards import FormationRewardWeights, PipelineRewardWeights, weights_from
 
 __all__ = [
@@ -129,7 +133,7 @@ LEADER_FAILURE_MODES = ("stop", "silent")
 DEFAULT_PREVIEW_M = (5.0, 10.0, 20.0, 40.0)
 #: options that change only what agents observe, never the simulated episode: a trained model's
 #: values of them are applied to an evaluation scenario (``baselines.benchmark``)
-OBSERVATION_OPTIONS = ("curvature_preview_m", "fine_error_scale_m")
+OBSERVATION_OPTIONS = ("curvature_preview_m", "fine_error_scale_m", "observed_senders")
 #: env options of the training configs' follower env kinds (``formation_follower``,
 #: ``formation_shared`` and ``formation_residual``: ``train.config``) where a config does not
 #: give them: the followers' transmit gates are masked, so they send nothing
@@ -493,6 +497,9 @@ class FormationOptions(_TaskOptions):
             ``transmit_gate=False``); the leader's gate is obeyed. The training configs'
             follower env kinds (``formation_follower``, ``formation_shared``,
             ``formation_residual``) default to ``False`` (``baselines.env_options``).
+        observed_senders: whose message blocks the shared observation holds: ``"all"``
+            (default) every other vehicle's, ``"leader"`` the leader's only (an observation
+            whose size does not depend on the fleet's; :mod:`auv_envs.tasks.observations`).
         broadcast_period_s: ``None``: an agent may transmit every step; a multiple of ``dt_s``:
             only at the steps where ``t`` is a multiple of it (``1.0``: the 1 Hz broadcast).
             Requests at other steps are not sent (and cost nothing).
@@ -505,6 +512,7 @@ class FormationOptions(_TaskOptions):
     message_size: int = 1
     transmit_gate: bool = True
     follower_transmit: bool = True
+    observed_senders: str = "all"
     broadcast_period_s: float | None = None
     collision_distance_m: float = 2.0
     near_miss_distance_m: float = 5.0
@@ -549,6 +557,7 @@ class FormationOptions(_TaskOptions):
             )
         check_choice("message_mode", self.message_mode, MESSAGE_MODES)
         self._check_message(sim.channel)
+        check_choice("observed_senders", self.observed_senders, OBSERVED_SENDERS)
         if self.message_mode == "learned" and sim.channel.quantization == "uniform":
             if sim.channel.value_min > -1.0 or sim.channel.value_max < 1.0:
                 raise ValueError(
