@@ -90,10 +90,20 @@ def test_a_mixture_is_its_parts_side_by_side():
 
 
 def test_parts_with_other_spaces_are_refused():
-    """A fleet-size mixture whose observation grows with the fleet names the entry."""
+    """A fleet-size mixture whose observation grows with the fleet names the entry; with the
+    leader-only observation the same mixture trains one follower policy on 2 and 4 followers
+    (2 + 4 slots)."""
     mix = [{"options": {}}, {"options": {"n_followers": 4}}]
     with pytest.raises(ValueError, match=r"env.mixture\[1\] gives another observation_space"):
         make_train_env("formation_shared", 2, SHORT, seed=0, mixture=mix)
+    fleet = make_train_env(
+        "formation_residual", 2, {**SHORT, "observed_senders": "leader"}, seed=0, mixture=mix
+    )
+    assert fleet.counts == [2, 4] and fleet.num_envs == 6
+    obs = fleet.reset()
+    assert obs.shape == (6, fleet.observation_space.shape[0])
+    obs, rew, done, infos = _step_all(fleet, np.zeros((6, fleet.action_space.shape[0])))
+    assert np.all(np.isfinite(obs)) and np.all(np.isfinite(rew)) and len(infos) == 6
 
 
 def _cfg(**env_extra):
