@@ -594,8 +594,16 @@ def test_every_shipped_config_trains_and_evaluates(tmp_path, name):
     if raw.get("pretrain") is not None:  # a small warm start: 256 expert steps, one epoch
         sets += ["pretrain.steps=256", "pretrain.epochs=1", "pretrain.holdout_envs=1",
                  "pretrain.dagger_steps=64"]  # fmt: skip
+    n_envs = 2
+    mixture = raw["env"].get("mixture")
+    if mixture:  # one scenario per entry; failure times inside the 5 s episodes
+        n_envs = max(n_envs, len(mixture))
+        for entry in mixture:
+            if "leader_failure_time" in entry.get("options", {}):
+                entry["options"]["leader_failure_time"] = [1.0, 4.0]
+        sets.append(f"env.mixture={json.dumps(mixture)}")
     argv = ["--config", str(CONFIG_DIR / name), "--out", str(tmp_path / "run"),
-            "--total-timesteps", "256", "--num-envs", "2", "--eval-episodes", "1",
+            "--total-timesteps", "256", "--num-envs", str(n_envs), "--eval-episodes", "1",
             "--no-progress-bar"]  # fmt: skip
     for s in sets:
         argv += ["--set", s]
