@@ -245,6 +245,19 @@ class MAPPOPolicy:
             actors[g] = actor
         return cls(actors, env, config)
 
+    @staticmethod
+    def policy_options_of(path: str | Path) -> dict[str, Any]:
+        """The env options the run's fleet flies with on any scenario (what
+        ``baselines.benchmark`` adds to a scenario's): its observation options
+        (:data:`auv_envs.tasks.options.OBSERVATION_OPTIONS`) and ``follower_transmit``."""
+        from auv_envs.tasks.options import OBSERVATION_OPTIONS
+
+        _, config = resolve_mappo_run(path)
+        options = ((safe_load(config.read_text()) or {}).get("env") or {}).get("options") or {}
+        out = {k: options[k] for k in OBSERVATION_OPTIONS if k in options}
+        out["follower_transmit"] = bool(options.get("follower_transmit", False))
+        return out
+
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode (the actors are stateless; the analytic leader's state is
         cleared)."""

@@ -8,7 +8,8 @@ from seed ``seed + i``), all episodes of a scenario in one batched task:
 * the analytic controller, each speed-law variant of ``variants`` (the variants differ in the
   followers' speed law only, so they coincide on the single AUV);
 * each trained run of ``--runs`` (or ``runs:``; folders written by ``train.train_sb3`` or
-  ``train.train_rllib``, the latter on the formation scenarios, or the names of shipped models,
+  ``train.train_rllib`` or ``train.train_mappo``, the latter two on the formation scenarios, or
+  the names of shipped models,
   ``agents/pretrained/NAME``: the default config lists every shipped model, so the benchmark
   needs no training; ``--runs`` with no value benchmarks the analytic policies alone), on the
   scenarios of its env: a ``pipeline`` or ``pipeline_residual`` run on the single-AUV ones, a
@@ -73,6 +74,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib.util
 import math
 import re
 import sys
@@ -402,14 +404,28 @@ def policy_specs(cfg: dict[str, Any]) -> list[PolicySpec]:
         from agents.trained import TrainedPolicy, policy_options_of, resolve_run_paths
 
         if is_rllib_run(run):  # train.train_rllib: config.yaml (trainer: rllib) + checkpoint/
-            import importlib.util
-
             if importlib.util.find_spec("ray") is None:  # now, not after the analytic runs
                 raise ModuleNotFoundError(f"{run} is an RLlib run: it needs ray", name="ray")
             name = _unique_name(Path(run).resolve().name or "rllib", used)
             specs.append(
                 PolicySpec(
                     name, lambda task, p=run: RLlibPolicy.load(p, task), "formation", trained=True
+                )
+            )
+            continue
+        from agents.mappo_policy import MAPPOPolicy, is_mappo_run
+
+        if is_mappo_run(run):  # train.train_mappo: config.yaml (trainer: mappo) + policy .pt
+            if importlib.util.find_spec("torchrl") is None:
+                raise ModuleNotFoundError(f"{run} is a MAPPO run: it needs torchrl", name="torchrl")
+            name = _unique_name(Path(run).resolve().name or "mappo", used)
+            specs.append(
+                PolicySpec(
+                    name,
+                    lambda task, p=run: MAPPOPolicy.load(p, task),
+                    "formation",
+                    MAPPOPolicy.policy_options_of(run),
+                    trained=True,
                 )
             )
             continue

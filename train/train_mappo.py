@@ -131,8 +131,7 @@ EVAL_DEFAULTS: dict[str, Any] = {
 }
 SELECT = "mean_abs_delta_s_m"
 SECTION_KEYS = {"env": ENV_KEYS, "algo": ALGO_KEYS, "eval": EVAL_KEYS}
-SECTION_KEYS["algo.model"] = MODEL_KEYS
-OPEN_SECTIONS = {"env.options", "algo.hyperparameters", "eval.options"}
+OPEN_SECTIONS = {"env.options", "algo.hyperparameters", "algo.model", "eval.options"}
 
 
 # ---------------------------------------------------------------------- config
@@ -173,8 +172,10 @@ def _check_model(raw: Any) -> dict[str, Any]:
     check_keys("algo.model", model, MODEL_KEYS)
     for key in ("actor_cells", "critic_cells"):
         cells = model[key]
-        ok = isinstance(cells, list) and cells and all(
-            isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in cells
+        ok = (
+            isinstance(cells, list)
+            and cells
+            and all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in cells)
         )
         if not ok:
             raise ValueError(
@@ -184,8 +185,7 @@ def _check_model(raw: Any) -> dict[str, Any]:
 
     if model["activation"] not in ACTIVATIONS:
         raise ValueError(
-            f"algo.model.activation must be one of {list(ACTIVATIONS)}, "
-            f"got {model['activation']!r}"
+            f"algo.model.activation must be one of {list(ACTIVATIONS)}, got {model['activation']!r}"
         )
     return model
 
@@ -201,8 +201,7 @@ def _check_env(raw: Any) -> dict[str, Any]:
         )
     if env["leader_reward"] not in LEADER_REWARDS:
         raise ValueError(
-            f"env.leader_reward must be one of {list(LEADER_REWARDS)}, "
-            f"got {env['leader_reward']!r}"
+            f"env.leader_reward must be one of {list(LEADER_REWARDS)}, got {env['leader_reward']!r}"
         )
     scale = _number("env.reward_scale", env["reward_scale"])
     if scale <= 0:
@@ -214,6 +213,12 @@ def _check_env(raw: Any) -> dict[str, Any]:
         raise ValueError(
             "env.options.transmit_gate must be true: MAPPO learns the leader's transmit gate"
         )
+    from auv_envs import formation_v0
+
+    try:  # a bad pipeline name or degenerate waypoints are found only when the env is built
+        formation_v0.parallel_env(**options).close()
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"env.options: {e}") from None
     env["options"] = options
     return env
 

@@ -1,0 +1,277 @@
+"""train.train_mappo (MAPPO with TorchRL on the batched formation) and agents.mappo_policy."""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from auv_envs import formation_v0
+from train import train_mappo as tm
+
+TINY_OPTIONS = {"episode_length_s": 2.0, "pipeline": "straight"}
+
+
+def tiny_config(**changes):
+    raw = {
+        "trainer": "mappo",
+        "env": {"options": dict(TINY_OPTIONS)},
+        "algo": {
+            "name": "MAPPO",
+            "hyperparameters": {"epochs": 1, "minibatch_size": 16},
+            "model": {"actor_cells": [16], "critic_cells": [16]},
+        },
+        "num_envs": 2,
+        "rollout_steps": 16,
+        "total_steps": 32,  # one iteration
+        "seed": 3,
+        "eval": {"episodes": 2, "every_iterations": 1},
+    }
+    raw.update(changes)
+    return raw
+
+
+# ---------------------------------------------------------------------- without torchrl
+def test_shipped_config_resolves():
+    cfg = tm.load_config(tm.CONFIG_DIR / "mappo_formation.yaml")
+    assert cfg["trainer"] == "mappo" and cfg["algo"]["name"] == "MAPPO"
+    assert cfg["env"]["options"]["follower_transmit"] is False
+    assert cfg["env"]["leader_reward"] == "fleet"
+
+
+def test_followers_masked_unless_the_config_says():
+    assert tm.resolve_config(tiny_config())["env"]["options"]["follower_transmit"] is False
+    raw = tiny_config(env={"options": {**TINY_OPTIONS, "follower_transmit": True}})
+    assert tm.resolve_config(raw)["env"]["options"]["follower_transmit"] is True
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        ({"num_env": 4}, ["unknown keys ['num_env']", "num_envs"]),
+        ({"env": {"leader_reward": "team"}}, ["env.leader_reward", "fleet"]),
+        ({"env": {"leader_variant": "x"}}, ["env.leader_variant", "paper"]),
+        ({"env": {"reward_scale": 0}}, ["env.reward_scale", "> 0"]),
+        ({"env": {"options": {"pipeline": "nope"}}}, ["env.options", "pipeline"]),
+        ({"env": {"options": {"transmit_gate": False}}}, ["transmit_gate", "leader's"]),
+        ({"algo": {"name": "PPO"}}, ["algo.name", "MAPPO"]),
+        ({"algo": {"hyperparameters": {"lrr": 1}}}, ["lrr", "accepted"]),
+        ({"algo": {"hyperparameters": {"gamma": 1.5}}}, ["gamma", "(0, 1]"]),
+        ({"algo": {"hyperparameters": {"epochs": 0}}}, ["epochs", ">= 1"]),
+        ({"algo": {"model": {"actor_cells": []}}}, ["actor_cells", "non-empty"]),
+        ({"algo": {"model": {"activation": "gelu"}}}, ["activation", "tanh"]),
+        ({"eval": {"every": 3}}, ["unknown keys ['every']", "every_iterations"]),
+        ({"rollout_steps": 0}, ["rollout_steps", ">= 1"]),
+        ({"trainer": "rllib"}, ["trainer", "mappo"]),
+    ],
+)
+def test_bad_config_names_the_key(change, words):
+    raw = tiny_config()
+    for k, v in change.items():
+        raw[k] = {**raw[k], **v} if isinstance(raw.get(k), dict) and isinstance(v, dict) else v
+    with pytest.raises(ValueError) as e:
+        tm.resolve_config(raw)
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+
+
+def test_command_line_mistake_is_one_line_and_writes_nothing(tmp_path, capsys):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(tiny_config(num_env=3)))
+    out = tmp_path / "run"
+    assert tm.main(["--config", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: unknown keys ['num_env']")
+    assert not out.exists()
+    assert tm.main(["--out", str(out), "--set", "algo.model.cells=[3]"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cells" in err[0] and "actor_cells" in err[0]
+    assert not out.exists()
+
+
+def test_help_needs_no_torchrl(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "torchrl", None)
+    with pytest.raises(SystemExit) as e:
+        tm.parse_args(["--help"])
+    assert e.value.code == 0
+    text = capsys.readouterr().out
+    assert "--total-steps" in text and "--seed" in text and "--set" in text
+
+
+def test_missing_torchrl_gives_the_install_command(tmp_path, capsys, monkeypatch):
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(tiny_config()))
+    monkeypatch.setitem(sys.modules, "torchrl", None)
+    out = tmp_path / "run"
+    assert tm.main(["--config", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'torchrl'" in err[0] and ".[torchrl]" in err[0]
+    assert not out.exists()
+
+
+def test_flags_apply_after_set():
+    args = tm.parse_args(["--out", "x", "--set", "seed=5", "--seed", "7", "--total-steps", "99",
+                          "--set", "algo.hyperparameters.lr=1e-4"])  # fmt: skip
+    cfg = tm.load_config(tm.CONFIG_DIR / "mappo_formation.yaml", args)
+    assert cfg["seed"] == 7 and cfg["total_steps"] == 99
+    assert cfg["algo"]["hyperparameters"]["lr"] == pytest.approx(1e-4)
+
+
+def test_not_a_mappo_run(tmp_path):
+    from agents.mappo_policy import is_mappo_run, resolve_mappo_run
+
+    (tmp_path / "config.yaml").write_text("trainer: rllib\n")
+    assert not is_mappo_run(tmp_path)
+    with pytest.raises(FileNotFoundError, match="no MAPPO weights"):
+        resolve_mappo_run(tmp_path)
+    (tmp_path / "policy.pt").write_bytes(b"")
+    assert not is_mappo_run(tmp_path)  # weights, but another trainer's config
+
+
+# ---------------------------------------------------------------------- with torchrl
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    pytest.importorskip("torchrl")
+    out = tmp_path_factory.mktemp("mappo") / "run"
+    cfg = tm.resolve_config(tiny_config())
+    result = tm.train(cfg, out, log=lambda s: None)
+    return out, cfg, result
+
+
+def test_one_iteration_writes_the_layout(run):
+    import torch
+
+    from agents.mappo_policy import FleetLayout
+
+    out, cfg, result = run
+    for name in ("config.yaml", "policy.pt", "best_policy.pt", "best.json", "progress.csv",
+                 "eval_log.csv", "eval.json"):  # fmt: skip
+        assert (out / name).is_file(), name
+    saved = yaml.safe_load((out / "config.yaml").read_text())
+    layout = saved.pop("layout")
+    assert saved == cfg
+    assert layout == {"n_agents": 3, "obs_dim": layout["obs_dim"], "act_dim": 3, "n_motion": 2,
+                      "leader_dim": 1, "follower_dim": 2}  # fmt: skip
+    rows = list(csv.DictReader((out / "progress.csv").open()))
+    assert [int(r["iteration"]) for r in rows] == [1]
+    assert int(rows[0]["env_steps"]) == 32 and float(rows[0]["follower_loss_critic"]) >= 0
+    ev = json.loads((out / "eval.json").read_text())
+    assert set(ev["policies"]) == {"trained", "trained_best", "analytic_paper",
+                                   "analytic_feedforward"}  # fmt: skip
+    assert ev["training"]["steps_per_s"] > 0 and ev["training"]["wall_time_s"] > 0
+    assert ev["test_seeds"] == [50_000, 50_001] and ev["validation_seeds"] == [10_000, 10_001]
+    # one PPO update changed the actors: against the same seed's initial weights
+    torch.manual_seed(cfg["seed"])
+    venv = formation_v0.vector_env(2, obs_dtype="float32", **cfg["env"]["options"])
+    initial, _ = tm.build_losses(cfg, FleetLayout.of(venv, False))
+    state = torch.load(out / "policy.pt", weights_only=True)
+    for g in ("leader", "follower"):
+        init = initial[g].state_dict()
+        assert any(not torch.equal(v, init[k]) for k, v in state[g].items()), g
+
+
+def test_rollout_bootstraps_from_the_terminal_observation():
+    pytest.importorskip("torchrl")
+    from agents.mappo_policy import FleetLayout
+    from train.mappo_rollout import FleetCollector
+
+    cfg = tm.resolve_config(tiny_config())
+    venv = formation_v0.vector_env(2, obs_dtype="float32", **cfg["env"]["options"])
+    layout = FleetLayout.of(venv, False)
+    actors, _ = tm.build_losses(cfg, layout)
+    col = FleetCollector(venv, actors, layout, reward_scale=0.5, leader_reward="own", seed=1)
+    data = col.steps(25)  # a 2 s episode is 20 steps: the first ends at t = 19
+    done = data["next", "follower", "done"][0, :, 0, 0]
+    assert done.nonzero().flatten().tolist() == [19]
+    nxt = data["next", "follower", "observation"][0, 19]
+    assert not np.allclose(nxt.numpy(), data["follower", "observation"][0, 20].numpy())
+    assert np.allclose(nxt.numpy(), data["follower", "observation"][0, 19].numpy(), atol=1.0)
+    assert data["follower", "fleet_observation"].shape[-1] == 3 * layout.obs_dim
+    # rewards: the env's per-agent reward times the scale (leader: its own here)
+    ref = formation_v0.vector_env(2, obs_dtype="float32", **cfg["env"]["options"])
+    ref.reset(seed=1)
+    from agents import AnalyticPolicy
+
+    ana = AnalyticPolicy(ref)
+    obs = ref.reset(seed=1)[0]
+    acts = layout.assemble(ana.act(obs.astype(np.float64))[:, 0, :2],
+                           data["leader", "action"][:, 0].numpy().astype(np.float64),
+                           data["follower", "action"][:, 0].numpy().astype(np.float64))  # fmt: skip
+    _, rew, *_ = ref.step(acts)
+    np.testing.assert_allclose(data["next", "leader", "reward"][:, 0, 0, 0].numpy(),
+                               0.5 * rew[:, 0], rtol=1e-6)  # fmt: skip
+    np.testing.assert_allclose(data["next", "follower", "reward"][:, 0, :, 0].numpy(),
+                               0.5 * rew[:, 1:], rtol=1e-6)  # fmt: skip
+
+
+def test_loader_reproduces_a_deterministic_episode(run):
+    from agents import AnalyticPolicy
+    from agents.mappo_policy import MAPPOPolicy, is_mappo_run
+    from baselines.env_factory import make_eval_task
+
+    out, cfg, _ = run
+    assert is_mappo_run(out) and is_mappo_run(out / "policy.pt")
+    options = cfg["env"]["options"]
+
+    def episode():
+        env = formation_v0.parallel_env(**options)
+        policy = MAPPOPolicy.load(out, env, which="last")
+        analytic = AnalyticPolicy(env, variant="paper")
+        obs, _ = env.reset(seed=4)
+        policy.reset(seed=4)
+        acts_seen = []
+        while env.agents:
+            acts = policy.act(obs)
+            ref = analytic.act(obs)
+            np.testing.assert_array_equal(acts["leader_0"][:2], ref["leader_0"][:2])
+            for f in ("follower_1", "follower_2"):
+                assert acts[f][2] == -1.0  # the followers' gates: not learned, masked
+            acts_seen.append(np.stack([acts[a] for a in env.possible_agents]))
+            obs, *_ = env.step(acts)
+        return np.stack(acts_seen)
+
+    first, second = episode(), episode()
+    assert first.shape == (20, 3, 3)
+    np.testing.assert_array_equal(first, second)
+    # the batched task (the benchmark's path) gives the dict form's actions
+    task = make_eval_task("formation", 1, options)
+    bpol = MAPPOPolicy.load(out / "policy.pt", task)
+    bobs, _ = task.reset(seeds=np.array([4]))
+    bpol.reset(seed=4)
+    np.testing.assert_allclose(bpol.act(bobs)[0], first[0], rtol=0, atol=1e-6)
+    # and the saved evaluation is reproduced on its test seeds
+    ev = json.loads((out / "eval.json").read_text())
+    task = make_eval_task("formation", 2, options)
+    again = tm._metrics(task, MAPPOPolicy.load(out, task, which="last"), ev["test_seeds"])
+    assert again["mean_abs_delta_s_m"] == ev["policies"]["trained"]["mean_abs_delta_s_m"]
+    assert again["mean_return"] == pytest.approx(ev["policies"]["trained"]["mean_return"])
+
+
+def test_wrong_fleet_is_refused(run):
+    from agents.mappo_policy import MAPPOPolicy
+
+    out, cfg, _ = run
+    env = formation_v0.parallel_env(n_followers=3, **cfg["env"]["options"])
+    with pytest.raises(ValueError, match="space mismatch"):
+        MAPPOPolicy.load(out, env)
+
+
+def test_benchmark_detects_the_run(run):
+    from baselines.benchmark import policy_specs
+
+    out, _, _ = run
+    specs = policy_specs({"variants": [], "runs": [str(out)], "baselines": False,
+                          "tuned": False, "device": "cpu"})  # fmt: skip
+    (spec,) = specs
+    assert spec.name == out.name and spec.env == "formation" and spec.trained
+    assert spec.options["follower_transmit"] is False
+    from baselines.env_factory import make_task
+
+    task = make_task("formation", 2, {**TINY_OPTIONS, **spec.options})
+    policy = spec.make(task)
+    obs, _ = task.reset(seeds=np.array([0, 1]))
+    assert policy.act(obs).shape == (2, 3, 3)
