@@ -17,7 +17,9 @@
   torch or stable_baselines3;
 * :class:`RLlibPolicy`: the policies of a ``train.train_rllib`` run or checkpoint
   (``RLlibPolicy.load(path, env)``, :mod:`agents.rllib_policy`); imported lazily too, and its
-  import needs no Ray (:meth:`RLlibPolicy.load` does).
+  import needs no Ray (:meth:`RLlibPolicy.load` does);
+* :class:`MAPPOPolicy`: the fleet of a ``train.train_mappo`` run (``MAPPOPolicy.load(path,
+  env)``, :mod:`agents.mappo_policy`); imported lazily, its import needs no torch.
 """
 
 #: marks the package as the project's own (auv_envs.package_check); set before any import
@@ -39,6 +41,7 @@ __all__ = [
     "ILOSPolicy",
     "LapierreGains",
     "LapierrePolicy",
+    "MAPPOPolicy",
     "RLlibPolicy",
     "TrainedPolicy",
 ]
@@ -49,6 +52,10 @@ def __getattr__(name: str) -> Any:
         from agents.trained import TrainedPolicy
 
         return TrainedPolicy
+    if name == "MAPPOPolicy":
+        from agents.mappo_policy import MAPPOPolicy
+
+        return MAPPOPolicy
     if name == "RLlibPolicy":
         from agents.rllib_policy import RLlibPolicy
 

@@ -121,9 +121,17 @@ def _activation(name: str):
     return getattr(nn, ACTIVATIONS[name])
 
 
-def build_actor(group: str, layout: FleetLayout, cells: list[int], activation: str = "tanh"):
+def build_actor(
+    group: str,
+    layout: FleetLayout,
+    cells: list[int],
+    activation: str = "tanh",
+    init_scale: float = 1.0,
+):
     """The TorchRL actor of ``group``: ``(group, "observation")`` -> ``(group, "action")`` and
-    ``(group, "action_log_prob")``, one parameter set shared by the group's agents."""
+    ``(group, "action_log_prob")``, one parameter set shared by the group's agents.
+    ``init_scale``: the Gaussian's scale (before the tanh) for a zero network output (a biased
+    softplus of the network's scale output)."""
     import torch.nn as nn
     from tensordict.nn import NormalParamExtractor, TensorDictModule
     from torchrl.modules import MultiAgentMLP, ProbabilisticActor, TanhNormal
@@ -138,7 +146,7 @@ def build_actor(group: str, layout: FleetLayout, cells: list[int], activation: s
             num_cells=list(cells),
             activation_class=_activation(activation),
         ),
-        NormalParamExtractor(),
+        NormalParamExtractor(scale_mapping=f"biased_softplus_{float(init_scale)!r}"),
     )
     module = TensorDictModule(
         net, in_keys=[(group, "observation")], out_keys=[(group, "loc"), (group, "scale")]
@@ -239,7 +247,13 @@ class MAPPOPolicy:
         model = (config.get("algo") or {}).get("model") or {}
         actors = {}
         for g in GROUPS:
-            actor = build_actor(g, layout, model["actor_cells"], model["activation"])
+            actor = build_actor(
+                g,
+                layout,
+                model["actor_cells"],
+                model["activation"],
+                model.get("init_scale", 1.0),
+            )
             actor.load_state_dict(state[g])
             actor.eval()
             actors[g] = actor

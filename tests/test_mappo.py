@@ -23,7 +23,7 @@ def tiny_config(**changes):
         "algo": {
             "name": "MAPPO",
             "hyperparameters": {"epochs": 1, "minibatch_size": 16},
-            "model": {"actor_cells": [16], "critic_cells": [16]},
+            "model": {"actor_cells": [16], "critic_cells": [16], "init_scale": 0.5},
         },
         "num_envs": 2,
         "rollout_steps": 16,
@@ -64,6 +64,7 @@ def test_followers_masked_unless_the_config_says():
         ({"algo": {"hyperparameters": {"epochs": 0}}}, ["epochs", ">= 1"]),
         ({"algo": {"model": {"actor_cells": []}}}, ["actor_cells", "non-empty"]),
         ({"algo": {"model": {"activation": "gelu"}}}, ["activation", "tanh"]),
+        ({"algo": {"model": {"init_scale": 0}}}, ["algo.model.init_scale", "> 0"]),
         ({"eval": {"every": 3}}, ["unknown keys ['every']", "every_iterations"]),
         ({"rollout_steps": 0}, ["rollout_steps", ">= 1"]),
         ({"trainer": "rllib"}, ["trainer", "mappo"]),
@@ -275,3 +276,34 @@ def test_benchmark_detects_the_run(run):
     policy = spec.make(task)
     obs, _ = task.reset(seeds=np.array([0, 1]))
     assert policy.act(obs).shape == (2, 3, 3)
+
+
+def test_init_scale_sets_the_initial_action_noise(run):
+    import torch
+
+    from agents.mappo_policy import FleetLayout, MAPPOPolicy, build_actor
+
+    out, cfg, _ = run
+    layout = FleetLayout(**yaml.safe_load((out / "config.yaml").read_text())["layout"])
+    actor = build_actor("follower", layout, [8], init_scale=0.25)
+    for p in actor.parameters():
+        torch.nn.init.zeros_(p)
+    from tensordict import TensorDict
+
+    td = TensorDict({"follower": TensorDict({"observation": torch.zeros(1, 2, layout.obs_dim)},
+                                            batch_size=[1, 2])}, batch_size=[1])  # fmt: skip
+    actor(td)
+    assert torch.allclose(td["follower", "scale"], torch.tensor(0.25))
+    # the loader builds the actors with the run's init_scale: its weights fit and it acts alike
+    env = formation_v0.parallel_env(**cfg["env"]["options"])
+    policy = MAPPOPolicy.load(out, env)
+    td = TensorDict({"follower": TensorDict({"observation": torch.zeros(1, 2, layout.obs_dim)},
+                                            batch_size=[1, 2])}, batch_size=[1])  # fmt: skip
+    state = torch.load(out / "best_policy.pt", weights_only=True)["follower"]
+    fresh = build_actor("follower", layout, [16], init_scale=cfg["algo"]["model"]["init_scale"])
+    fresh.load_state_dict(state)
+    a, b = (
+        fresh(td.clone())["follower", "scale"],
+        policy.actors["follower"](td)["follower", "scale"],
+    )
+    assert torch.equal(a, b)

@@ -29,7 +29,8 @@ Config (``train/configs/mappo_formation.yaml``)::
     algo: {name: MAPPO,
            hyperparameters: {lr, gamma, lmbda, clip_epsilon, entropy_coeff, critic_coeff,
                              epochs, minibatch_size, max_grad_norm, normalize_advantage},
-           model: {actor_cells: [64, 64], critic_cells: [128, 128], activation: tanh}}
+           model: {actor_cells: [64, 64], critic_cells: [128, 128], activation: tanh,
+                   init_scale: 1.0}}
     num_envs: 16          # scenarios stepped together
     rollout_steps: 128    # steps of every scenario per iteration
     total_steps: 1000000  # scenario steps (each moves the whole fleet)
@@ -85,7 +86,7 @@ TOP_KEYS = {"trainer", "env", "algo", "num_envs", "rollout_steps", "total_steps"
 TOP_KEYS |= {"torch_threads", "eval", "layout"}
 ENV_KEYS = {"leader_variant", "leader_reward", "reward_scale", "options"}
 ALGO_KEYS = {"name", "hyperparameters", "model"}
-MODEL_KEYS = {"actor_cells", "critic_cells", "activation"}
+MODEL_KEYS = {"actor_cells", "critic_cells", "activation", "init_scale"}
 EVAL_KEYS = {"episodes", "every_iterations", "seed", "test_seed", "test_episodes", "options"}
 VARIANTS = ("paper", "feedforward")
 FLOAT_HP = {"lr": (0.0, None), "gamma": (0.0, 1.0), "lmbda": (0.0, 1.0)}
@@ -108,6 +109,7 @@ MODEL_DEFAULTS: dict[str, Any] = {
     "actor_cells": [64, 64],
     "critic_cells": [128, 128],
     "activation": "tanh",
+    "init_scale": 1.0,
 }
 ENV_DEFAULTS: dict[str, Any] = {
     "leader_variant": "paper",
@@ -181,6 +183,10 @@ def _check_model(raw: Any) -> dict[str, Any]:
             raise ValueError(
                 f"algo.model.{key} must be a non-empty list of integers >= 1, got {cells!r}"
             )
+    scale = _number("algo.model.init_scale", model["init_scale"])
+    if scale <= 0:
+        raise ValueError(f"algo.model.init_scale must be a finite number > 0, got {scale!r}")
+    model["init_scale"] = scale
     from agents.mappo_policy import ACTIVATIONS
 
     if model["activation"] not in ACTIVATIONS:
@@ -307,7 +313,9 @@ def build_losses(cfg: dict[str, Any], layout) -> tuple[dict[str, Any], dict[str,
     hp, model = cfg["algo"]["hyperparameters"], cfg["algo"]["model"]
     actors, losses = {}, {}
     for g in GROUPS:
-        actors[g] = build_actor(g, layout, model["actor_cells"], model["activation"])
+        actors[g] = build_actor(
+            g, layout, model["actor_cells"], model["activation"], model["init_scale"]
+        )
         loss = ClipPPOLoss(
             actor_network=actors[g],
             critic_network=_critic(g, layout, model["critic_cells"], model["activation"]),

@@ -34,6 +34,7 @@ algo:
     actor_cells: [64, 64]
     critic_cells: [128, 128]
     activation: tanh
+    init_scale: 0.37          # the actors' initial action noise (as SB3's log_std_init -1)
 num_envs: 16                  # scenarios stepped together (one batched simulator)
 rollout_steps: 128            # x 16 scenarios = 2048 fleet steps per iteration
 total_steps: 1000000          # scenario (fleet) steps
