@@ -516,6 +516,7 @@ def train(cfg: dict[str, Any], out: Path, log=print, progress_bar: bool = False)
             if val_task is not None and ((every and it % every == 0) or last):
                 metrics = validate(cfg, actors, val_task)
                 eval_rows.append({"iteration": it, "env_steps": steps, **metrics})
+                _write_eval_log(out, eval_rows)
                 value = metrics.get(SELECT)
                 if best is None or (value is not None and value < best["validation"][SELECT]):
                     best = {"iteration": it, "env_steps": steps, "validation": metrics}
@@ -525,7 +526,6 @@ def train(cfg: dict[str, Any], out: Path, log=print, progress_bar: bool = False)
         bar.close()
     wall = time.perf_counter() - t0
     save_actors(actors, out / LAST_FILE)
-    _write_eval_log(out, eval_rows)
     result: dict[str, Any] = {
         "trainer": "mappo",
         "iterations": iterations,
