@@ -463,3 +463,34 @@ def test_a_pickled_task_steps_as_the_original() -> None:
         for u, w in zip(map(_copy, twin.step(a)), map(_copy, task.step(a)), strict=True):
             assert_same(u, w)
     assert not np.array_equal(state, task.sim.state)  # the original moved on by its own steps
+
+
+@pytest.mark.parametrize(
+    ("kind", "kw"),
+    [("single", {}), ("formation", {"n_followers": 1}), ("formation", {"channel": "micromodem"})],
+    ids=["no-channel", "channel", "airtime"],
+)
+def test_one_compiled_packed_step_for_every_channel_kind(monkeypatch, kind, kw) -> None:
+    """A task without a channel calls the serial fused step with the argument types of one
+    with a channel (placeholders split as the channel's arguments are): one compilation of
+    ``packed_step`` (tens of seconds on a cold cache) serves both."""
+    import numba
+
+    import auv_envs.tasks.fused as fz
+
+    seen = []
+    compiled = fz.packed_step
+
+    def spy(*args):
+        seen.append(tuple(numba.typeof(x) for x in args))
+        return compiled(*args)
+
+    monkeypatch.setattr(fz, "packed_step", spy)
+    types = {}
+    for name, (k, options) in {"reference": ("formation", {}), "case": (kind, kw)}.items():
+        task = _make(k, 2, True, **options)
+        task.reset(seeds=np.arange(2))
+        task.step(np.zeros(task._action_shape))
+        assert (task.sim.channel is None) == (k == "single")
+        types[name] = seen.pop()
+    assert types["case"] == types["reference"]

@@ -449,7 +449,9 @@ class FusedStep:
         self._cov_static = (c._bin_xyz, c._stride, c._pad, c._window, c.n_bins,
                             c.bins_per_pipeline, c.bin_width_m, c._reach_m,
                             c._side * c._axis_h, c._axis_z, c._cos2_half, c._range2)  # fmt: skip
-        # no channel: the channel stage is skipped (placeholders, never read)
+        # no channel: the channel stage is skipped (placeholders, never read), in the channel's
+        # split into kept and per-step parts (head, 6 per step, tail): the same packed_step
+        # argument types with and without a channel, so one compilation serves both
         z2, zb2, z3 = np.zeros((E, V)), np.zeros((E, V), dtype=bool), np.zeros((E, V, V))
         zi2, zi3, zb3 = np.zeros((E, V), np.int64), np.zeros((E, V, V), np.int64), z3 > 0
         z4, zb4 = np.zeros((E, V, V, 0)), np.zeros((E, V, V, 0), dtype=bool)
@@ -562,7 +564,7 @@ class FusedStep:
         ch = sim.channel
         if ch is None:
             nc = self._no_channel
-            self._chan_head, self._no_chan_step, self._chan_tail = nc[:3], nc[3:8], nc[8:]
+            self._chan_head, self._no_chan_step, self._chan_tail = nc[:3], nc[3:9], nc[9:]
         else:
             self._chan_head = (True, self._sent_from, self._s_prev)
             self._chan_tail = ch.kernel_state() + (ch.airtime_state(),)
