@@ -116,7 +116,10 @@ QUICK_TINY = {
 
 def test_quick_benchmark_fills_every_column(tmp_path):
     out = tmp_path / "quick"
-    args = ["--config", str(write(tmp_path, QUICK_TINY)), "--out", str(out), "--quick"]
+    # one process (the worker pool, which gives the same rows: test_benchmark_speed, is
+    # exercised by test_tiny_benchmark_writes_table_and_plots)
+    args = ["--config", str(write(tmp_path, QUICK_TINY)), "--out", str(out), "--quick",
+            "--workers", "1"]  # fmt: skip
     assert benchmark.main(args) == 0
     with (out / "results.csv").open() as f:
         reader = csv.DictReader(f)
@@ -185,12 +188,9 @@ def test_quick_benchmark_with_the_shipped_models_fills_every_column(tmp_path):
     assert shipped["runs"], "the default benchmark config lists the shipped models"
     cfg = {**QUICK_TINY, "runs": shipped["runs"]}
     out = tmp_path / "quick"
-    assert (
-        benchmark.main(
-            ["--config", str(write(tmp_path, cfg)), "--out", str(out), "--quick", "--no-plots"]
-        )
-        == 0
-    )
+    argv = ["--config", str(write(tmp_path, cfg)), "--out", str(out), "--quick", "--no-plots",
+            "--workers", "1"]  # fmt: skip
+    assert benchmark.main(argv) == 0
     with (out / "results.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert set(shipped["runs"]) <= {r["policy"] for r in rows}

@@ -256,7 +256,8 @@ def test_benchmark_unwritable_out_is_checked_first(tmp_path, capsys):
 
 def test_benchmark_no_plots_says_so(tmp_path, capsys):
     out = tmp_path / "out"
-    argv = ["--config", str(write_yaml(tmp_path, TINY_BENCH)), "--out", str(out), "--no-plots"]
+    argv = ["--config", str(write_yaml(tmp_path, TINY_BENCH)), "--out", str(out), "--no-plots",
+            "--workers", "1"]  # fmt: skip
     assert run_main(benchmark.main, argv) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1].rpartition(" to ")[0]
     assert "results.csv" in last and "png" not in last and "plots" not in last
