@@ -56,3 +56,15 @@ def test_benchmarl_pins_the_torchvision_of_torch_2_13():
         s.operator == "==" and s.version == "0.28.0" for s in reqs["torchvision"].specifier
     )
     assert reqs["benchmarl"].specifier.contains("1.5.2")
+
+
+def test_the_ci_test_command_runs_with_the_test_extra():
+    """``.ci/run``'s pytest command needs nothing beyond the ``test`` extra: its parallel
+    workers (``-n``) are pytest-xdist's, with each module in one worker (``--dist loadscope``:
+    a module-scoped fixture, such as a tiny training, runs once)."""
+    text = (ROOT / ".ci" / "run").read_text()
+    (command,) = [ln for ln in text.splitlines() if ln.startswith("python -m pytest")]
+    args = command.split()
+    if "-n" in args:
+        assert "pytest-xdist" in {r.name for r in _requirements("test")}
+        assert "--dist" in args and args[args.index("--dist") + 1] == "loadscope"
