@@ -58,8 +58,9 @@ class LeaderGateVecEnv(VecEnv):
             raise ValueError("the leader_gate env needs at least one follower")
         self.analytic = AnalyticPolicy(self.task, variant=self.spec.variant)
         t = self.task
+        source = t.message_values if t._hand_fields else None  # a hand-made multi-value message
         self.gate = LearnedGateCore(self.analytic.core, t.options, t.layout, t.action_map,
-                                    self.spec.max_interval_s)  # fmt: skip
+                                    self.spec.max_interval_s, message_source=source)  # fmt: skip
         self._bits_scale = 1.0 / (float(t.sim.channel.config.bandwidth_bps) * t.dt_s)
         n = len(GATE_FEATURES)
         obs_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)

@@ -6,7 +6,9 @@ the leading vehicle's decision to broadcast is learned. It is the event-triggere
 :mod:`agents.event_trigger` with its threshold rule replaced by a small network:
 
 * the same mirror of the channel (schedule, token bucket, airtime, TDMA) and the same dead
-  reckoning of the followers' prediction ``sigma_last + v_1^d (t - t_last)``;
+  reckoning of the followers' prediction ``sigma_last + v_1^d (t - t_last)``, or the one of
+  the env's hand-made ``message_mode`` (``sigma_last + rate_last (t - t_last)`` with
+  ``"arc_length_rate"``: :func:`auv_envs.core.messages.predicted_s1`);
 * the same safety rules, which the network cannot override: the first message after a reset and
   the heartbeat every ``max_interval_s`` (below the followers' ``leader_timeout_s``, so that a
   quiet healthy leader is never taken for a failed one);
@@ -23,8 +25,10 @@ name                 value                                                      
 ``since``            ``min(t - t_last, max_interval_s) / max_interval_s`` (1: never)   [0, 1]
 ``tokens``           the mirrored bucket / its capacity                              [0, 1]
 ``allowed``          1 when a request would be sent now (schedule, bucket, airtime)  {0, 1}
-``speed_error``      ``tanh((s' - v_1^d) / 0.1 m/s)``, the leader's target rate       [-1, 1]
-                     against the mission speed: how fast ``e`` grows
+``speed_error``      ``tanh((s' - r) / 0.1 m/s)``, the leader's target rate against   [-1, 1]
+                     the rate ``r`` the followers predict with: how fast ``e`` grows
+                     (``r = v_1^d``; with ``message_mode="arc_length_rate"`` the
+                     last sent ``s_1_rate``, ``v_1^d`` before the first message)
 ``curvature``        ``c_c`` at the leader's target x 16 m, clipped                   [-1, 1]
 ===================  ==============================================================  ======
 
@@ -162,6 +166,9 @@ def gate_features(core: EventTriggerCore, pre: dict[str, Any]) -> np.ndarray:
     since = np.where(pre["never"], 1.0, np.minimum(pre["since"], core.max_interval_s))
     since = np.where(pre["never"], 1.0, since / core.max_interval_s)
     s_dot = x[:, core._speed_col] * core._speed_scale
+    rate = core.leader_speed
+    if core._source is not None and core._fields[1:2] == ("s_1_rate",) and core._state is not None:
+        rate = np.where(pre["never"], core.leader_speed, core._state["last_extra"][pre["idx"]])
     curv = x[:, core._curv_col] * core._curv_scale
     return np.stack(
         [
@@ -170,7 +177,7 @@ def gate_features(core: EventTriggerCore, pre: dict[str, Any]) -> np.ndarray:
             since,
             pre["tokens"] / max(float(core.channel.capacity_bits), 1e-12),
             pre["allowed"].astype(float),
-            np.tanh((s_dot - core.leader_speed) / SPEED_FINE_MPS),
+            np.tanh((s_dot - rate) / SPEED_FINE_MPS),
             np.clip(curv * CURVATURE_SCALE_M, -1.0, 1.0),
         ],
         axis=-1,
@@ -180,11 +187,16 @@ def gate_features(core: EventTriggerCore, pre: dict[str, Any]) -> np.ndarray:
 class LearnedGateCore(EventTriggerCore):
     """An :class:`EventTriggerCore` whose trigger (beyond the first message and the heartbeat)
     is ``decide(features) -> bool`` per row; ``decide=None``: the decisions are given to
-    :meth:`commit` by the caller (the training env)."""
+    :meth:`commit` by the caller (the training env). ``message_source``: the task's
+    ``message_values`` for a hand-made message of several values (the followers' prediction
+    is then theirs for the env's ``message_mode``, :func:`auv_envs.core.messages.predicted_s1`),
+    None for the paper's ``s_1``."""
 
-    def __init__(self, core, options, layout, action_map, max_interval_s, decide=None):
+    def __init__(self, core, options, layout, action_map, max_interval_s, decide=None,
+                 message_source=None):  # fmt: skip
         super().__init__(core, options, layout, action_map, threshold_m=1.0,
-                         max_interval_s=max_interval_s)  # fmt: skip
+                         max_interval_s=max_interval_s,
+                         message_source=message_source)  # fmt: skip
         self.decide = decide
         self._speed_col = layout.index["target_speed"]
         self._speed_scale = float(layout.scale[self._speed_col])
@@ -233,7 +245,8 @@ class LearnedGatePolicy(EventTriggerPolicy):
         inner = getattr(self._task, "inner", self._task)
         old = self.core
         self.core = LearnedGateCore(old.core, inner.options, inner.layout, inner.action_map,
-                                    old.max_interval_s, self._decide)  # fmt: skip
+                                    old.max_interval_s, self._decide,
+                                    old._source)  # fmt: skip
 
     def _decide(self, features: np.ndarray) -> np.ndarray:
         if self.obs_normalizer is not None:

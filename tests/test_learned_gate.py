@@ -158,3 +158,49 @@ def test_heartbeat_beyond_the_takeover_timeout_is_refused_in_the_config():
            "algo": {"name": "PPO"}}  # fmt: skip
     with pytest.raises(ValueError, match="env.gate.max_interval_s"):
         resolve_config(raw)
+
+
+# a leader flying its mission at 0.5 m/s after 10 s (nominal 1 m/s), the rate message
+RATE = {
+    "episode_length_s": 40.0,
+    "speed_schedule": [[0.0, 1.0], [10.0, 0.5]],
+    "message_mode": "arc_length_rate",
+    "randomize_start": False,
+    "channel": {"message_bits": 32, "bandwidth_bps": 64.0, "bucket_capacity_bits": 64.0},
+}
+
+
+def test_gate_env_predicts_with_the_sent_rate():
+    """With ``arc_length_rate`` the gate's prediction error is the followers' (s_1 + rate
+    age): a silent gate's error stays small while the leader flies steadily at 0.5 m/s,
+    where the paper's prediction (s_1 + v_1^d age) drifts at 0.5 m/s between heartbeats."""
+    errs = {}
+    for mode in ("arc_length", "arc_length_rate"):
+        venv = LeaderGateVecEnv(1, GateSpec(max_interval_s=5.0), **{**RATE, "message_mode": mode})
+        venv.seed(3)
+        venv.reset()
+        e = [venv.step(np.zeros(1, dtype=int))[3][0]["abs_prediction_error_m"] for _ in range(399)]
+        errs[mode] = np.array(e[250:])  # 25-40 s: settled at the slow speed
+    assert errs["arc_length"].max() > 1.5  # 0.5 m/s x up to 5 s between heartbeats
+    assert errs["arc_length_rate"].max() < 0.1 * errs["arc_length"].max()
+
+
+def test_a_threshold_gate_on_the_rate_message_is_the_rate_event_trigger():
+    """The learned gate mirrors the followers' rate-based prediction exactly as
+    analytic_event does on the same message: a 5 cm threshold model flies the same episodes."""
+
+    class Threshold(ConstantModel):
+        def predict(self, obs, deterministic=True):
+            return (np.abs(obs[:, 1]) > np.tanh(1.0) + 1e-6).astype(int), None
+
+    def rollout(policy_of):
+        task = make_eval_task("leader_gate", 2, RATE)
+        m = episode_metrics(run_episodes(task, policy_of(task), 100 + np.arange(2)),
+                            np.arange(1, 3))  # fmt: skip
+        return m
+
+    cfg = {"env": {"kind": "leader_gate", "gate": {"max_interval_s": 5.0}, "options": RATE}}
+    m = rollout(lambda t: LearnedGatePolicy(Threshold(0), t, cfg))
+    e = rollout(lambda t: EventTriggerPolicy(t, threshold_m=0.05, max_interval_s=5.0))
+    assert m["bits_per_s"] == pytest.approx(e["bits_per_s"], rel=1e-9)
+    assert m["mean_abs_delta_s_m"] == pytest.approx(e["mean_abs_delta_s_m"], rel=1e-9)
