@@ -32,7 +32,10 @@ all episodes of a setting in one batched task). Figures (SI units):
   ``baselines.benchmark``); ``final_abs_delta_s_m``: the largest follower's at the last step;
   ``steady_abs_delta_s_m``: the mean over the steady window (the last 50 s, the second half
   of an episode shorter than 100 s; :mod:`baselines.evaluation`);
-* ``messages_per_s``: ``fleet_bits_per_s`` / packet bits.
+* ``messages_per_s``: ``fleet_bits_per_s`` / packet bits;
+* ``fleet_bits_per_s_ci_low`` / ``_ci_high`` and ``steady_abs_delta_s_m_ci_low`` /
+  ``_ci_high``: the 95 % percentile-bootstrap intervals of those means over the episodes
+  (:func:`baselines.stats.bootstrap_ci`; the value itself with one episode).
 
 Writes into ``--out``: ``pareto.csv`` (columns ``scenario``, ``policy``, ``setting``,
 ``fleet_bits_per_s``, ``mean_abs_delta_s_m`` and the others above),
@@ -82,7 +85,8 @@ GATE_KEYS = {"model", "setting", "options", "name"}
 QUICK_KEYS = {"episode_length_s", "episodes", "periods_s", "thresholds_m"}
 CSV_FIELDS = ("scenario", "policy", "setting", "fleet_bits_per_s", "mean_abs_delta_s_m",
               "final_abs_delta_s_m", "steady_abs_delta_s_m", "messages_per_s", "failed_frac",
-              "episodes", "wall_s")  # fmt: skip
+              "episodes", "wall_s", *(f"{k}_ci_{e}" for k in ("fleet_bits_per_s",
+              "steady_abs_delta_s_m") for e in ("low", "high")))  # fmt: skip
 
 
 def parse_args(argv: list[str] | None = None):
@@ -352,7 +356,8 @@ class _BitsRecorder:
 def run_job(job: Job, seed: int) -> dict[str, Any]:
     """Fly one job's episodes; its result row."""
     from baselines.env_factory import make_eval_task
-    from baselines.evaluation import episode_metrics, run_episodes
+    from baselines.evaluation import episode_metrics, episode_values, run_episodes
+    from baselines.stats import summarise
 
     t0 = time.perf_counter()
     n = job.scenario["episodes"]
@@ -361,8 +366,12 @@ def run_job(job: Job, seed: int) -> dict[str, Any]:
     ro = run_episodes(task, policy, seed + np.arange(n))
     m = episode_metrics(ro, np.arange(1, task.n_agents))
     bits = np.stack(task.bits)[: ro.active.shape[0]]
-    bps = float(fleet_bits_per_second(bits, ro.active, ro.lengths, ro.dt_s).mean())
+    per_episode = fleet_bits_per_second(bits, ro.active, ro.lengths, ro.dt_s)
+    bps = float(per_episode.mean())
     packet = float(task.sim.channel.config.packet_bits)
+    steady = episode_values(ro, np.arange(1, task.n_agents))["steady_abs_delta_s_m"]
+    ci = summarise({"fleet_bits_per_s": per_episode, "steady_abs_delta_s_m": steady},
+                   ("fleet_bits_per_s", "steady_abs_delta_s_m"))  # fmt: skip
     return {
         "scenario": job.scenario["name"],
         "policy": job.policy,
@@ -375,6 +384,7 @@ def run_job(job: Job, seed: int) -> dict[str, Any]:
         "failed_frac": m["failed_frac"],
         "episodes": n,
         "wall_s": time.perf_counter() - t0,
+        **{k: v for k, v in ci.items() if "_ci_" in k},
     }
 
 

@@ -117,3 +117,21 @@ def test_a_policy_that_failed_an_episode_is_marked_in_the_pareto_table():
     table = pareto.markdown_table([row("gate", 0.25), row("analytic_event", 0.0)])
     assert f"| gate {FAIL_MARK} |" in table and f"analytic_event {FAIL_MARK}" not in table
     assert "failed_frac" in pareto.CSV_FIELDS
+
+
+def test_rows_carry_episode_intervals_of_bits_and_steady_error() -> None:
+    """Over 3 noisy episodes each row holds the 95 % bootstrap interval of its fleet bits and
+    steady |Delta s|, bracketing the mean (the event trigger's bits vary from episode to
+    episode)."""
+    noisy = {"episode_length_s": 20.0, "position_noise_m": 5.0}
+    raw = {**TINY, "episodes": 3, "periodic": {"periods_s": [1.0]},
+           "event": {"thresholds_m": [0.05], "max_interval_s": 5.0},
+           "scenarios": [{"name": "noisy", "options": noisy}]}  # fmt: skip
+    cfg = pareto.resolve_config(raw)
+    rows, _ = pareto.run(cfg, progress=False)
+    for r in rows:
+        for k in ("fleet_bits_per_s", "steady_abs_delta_s_m"):
+            lo, hi = r[f"{k}_ci_low"], r[f"{k}_ci_high"]
+            assert lo <= r[k] + 1e-12 and r[k] <= hi + 1e-12, (r["policy"], k)
+    event = next(r for r in rows if r["policy"] == "analytic_event")
+    assert event["steady_abs_delta_s_m_ci_high"] > event["steady_abs_delta_s_m_ci_low"]
