@@ -53,8 +53,8 @@ num_envs: 16
 seed: 0
 device: cpu
 torch_threads: 1
-checkpoint_every_steps: 0
-tensorboard: false
+checkpoint_every_steps: 200000
+tensorboard: true
 eval:
   episodes: 8                 # validation: seeds 10000..10007 (the schedule)
   every_steps: 80000
