@@ -43,16 +43,24 @@ def _episode_penalties(task: FormationTask, seeds: np.ndarray) -> np.ndarray:
     return total[:, 1:]
 
 
+def _entries(cfg: dict) -> list[dict]:
+    """The config's env options, or those of each entry of its env.mixture."""
+    base = cfg["env"]["options"]
+    mixture = cfg["env"].get("mixture") or [{"options": {}}]
+    return [{**cfg, "env": {**cfg["env"], "options": {**base, **e["options"]}}} for e in mixture]
+
+
 @pytest.mark.parametrize("name", FORMATION_CONFIGS)
 def test_a_failure_costs_more_than_the_episode_it_ends(name):
     cfg = load_config(CONFIG_DIR / name)
-    task = _formation_task(cfg, 4)
-    failure = task.options.reward_weights.failure
     gamma = float(cfg["algo"]["hyperparameters"].get("gamma", 0.99))
-    assert failure >= -WORST_STEP / (1.0 - gamma), "the discounted steps to come cost more"
-    penalties = _episode_penalties(task, 50_000 + np.arange(4))
-    assert penalties.min() < 0
-    assert failure > -penalties.min(), f"a whole episode costs {-penalties.min():.0f}"
+    for entry in _entries(cfg):  # every fleet size and channel a mixture trains on
+        task = _formation_task(entry, 4)
+        failure = task.options.reward_weights.failure
+        assert failure >= -WORST_STEP / (1.0 - gamma), "the discounted steps to come cost more"
+        penalties = _episode_penalties(task, 50_000 + np.arange(4))
+        assert penalties.min() < 0
+        assert failure > -penalties.min(), f"a whole episode costs {-penalties.min():.0f}"
 
 
 def test_the_env_default_is_a_shortcut():

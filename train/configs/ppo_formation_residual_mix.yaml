@@ -12,7 +12,8 @@ env:
   options:
     observed_senders: leader
     reward_weights:
-      failure: 12000.0        # as ppo_formation_residual.yaml: ending early never pays
+      failure: 20000.0        # above a whole 6-follower episode (up to 12128 for the analytic
+                              # law, tests/test_collision_cost.py): ending early never pays
     fine_error_scale_m: 0.5
     residual:
       scale: 0.2
