@@ -384,7 +384,9 @@ def test_a_collision_counts_as_a_failed_episode():
     from baselines.env_factory import make_eval_task
     from baselines.evaluation import episode_metrics, run_episodes
 
-    start = {"positions_m": [[20.0, 0.0, 5.0], [20.0, 1.0, 5.0], [13.0, 7.0, 5.0]],
+    # follower_1 starts 2.2 m left of the leader (a start inside the 2 m collision distance is
+    # refused) and crosses its track towards its lane on the right
+    start = {"positions_m": [[20.0, 0.0, 5.0], [20.0, 2.2, 5.0], [13.0, 7.0, 5.0]],
              "headings_rad": 0.0, "speed_mps": 0.5}  # fmt: skip
     options = {"pipeline": "straight", "start": start, "randomize_start": False,
                "episode_length_s": 20.0}  # fmt: skip

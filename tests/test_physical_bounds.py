@@ -205,9 +205,12 @@ def _positions(env):
 
 
 def test_min_separation_and_collision():
+    """follower_1 starts 2.5 m right of the leader (a start inside the 2 m collision distance is
+    refused) and turns into it: the separation infos at the start, then the collision of the
+    two (not of follower_2) ends the episode for every agent."""
     env = formation_v0.parallel_env(
         pipeline="straight",
-        lateral_offsets_m=(0.0, -1.5, 7.0),
+        lateral_offsets_m=(0.0, -2.5, 7.0),
         along_track_offsets_m=(0.0, 0.0, 5.0),
         altitudes_m=5.0,
     )
@@ -216,13 +219,20 @@ def test_min_separation_and_collision():
     d = np.linalg.norm(q[:, None] - q[None], axis=-1) + np.diag([np.inf] * 3)
     for i, a in enumerate(env.possible_agents):
         assert infos[a]["min_separation_m"] == pytest.approx(d[i].min())
+    assert not any(infos[a]["collision"] for a in env.agents)
+    assert -1.0 < infos["leader_0"]["reward_term_separation"] < 0.0  # a near miss, 2.5 m
+    assert infos["follower_2"]["reward_term_separation"] == 0.0
+    for _ in range(100):
+        actions = {a: np.zeros(env.action_space(a).shape, dtype=np.float32) for a in env.agents}
+        actions["follower_1"][1] = 1.0  # full yaw rate to port, into the leader's track
+        _, _, term, _, infos = env.step(actions)
+        if any(term.values()):
+            break
+    assert all(term.values())
     assert infos["leader_0"]["collision"] and infos["follower_1"]["collision"]
     assert not infos["follower_2"]["collision"]
     assert infos["leader_0"]["reward_term_separation"] == -1.0
-    assert infos["follower_2"]["reward_term_separation"] == 0.0
-    actions = {a: env.action_space(a).sample() * 0 for a in env.agents}
-    _, _, term, _, infos = env.step(actions)
-    assert all(term.values())
+    assert infos["follower_1"]["min_separation_m"] < 2.0
 
 
 def test_near_miss_penalty_grows_as_vehicles_close_in():

@@ -243,7 +243,7 @@ def test_unknown_name_lists_the_shipped_models():
 
 def test_registry_entries_have_folders():
     registry = yaml.safe_load((trained_mod.PRETRAINED_DIR / "registry.yaml").read_text()) or {}
-    assert set(registry) <= set(pretrained_names())
+    assert set(registry) - set(trained_mod.withdrawn_models()) <= set(pretrained_names())
     for name in pretrained_names():
         folder = trained_mod.PRETRAINED_DIR / name
         assert (folder / "model.zip").stat().st_size <= 5 * 2**20

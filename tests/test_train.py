@@ -272,8 +272,8 @@ def test_shipped_configs_resolve():
     assert {"ppo_pipeline.yaml", "ppo_pipeline_dynamic.yaml", "ppo_formation_follower.yaml",
             "ppo_formation_shared.yaml", "ppo_pipeline_dynamic_residual.yaml"} <= names  # fmt: skip
     for name in sorted(names):
-        if yaml.safe_load((CONFIG_DIR / name).read_text()).get("trainer") == "rllib":
-            continue  # train.train_rllib's configs have their own keys
+        if yaml.safe_load((CONFIG_DIR / name).read_text()).get("trainer") in ("rllib", "mappo"):
+            continue  # train.train_rllib's and train.train_mappo's configs have their own keys
         cfg = load_config(CONFIG_DIR / name)
         assert cfg["device"] == "cpu" and cfg["tensorboard"] is True
         assert cfg["checkpoint_every_steps"] > 0
@@ -570,8 +570,8 @@ def _config_files() -> list[str]:
 
     out = []
     for p in sorted(CONFIG_DIR.glob("*.yaml")):
-        if yaml.safe_load(p.read_text()).get("trainer") != "rllib":
-            out.append(p.name)
+        if yaml.safe_load(p.read_text()).get("trainer") not in ("rllib", "mappo"):
+            out.append(p.name)  # train.train_rllib's and train.train_mappo's have their own
     return out
 
 
