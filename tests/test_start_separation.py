@@ -166,3 +166,15 @@ def test_start_still_too_close_without_noise_raises_at_reset(monkeypatch):
                  along_track_offsets_m=0.0, position_noise_m=0.25)  # fmt: skip
     with pytest.raises(ValueError, match="collision_distance_m"):
         task.reset(seeds=np.arange(4))
+
+
+def test_slots_too_close_are_refused_with_fixed_start_positions():
+    """The paper's fixed start positions are far apart, but slots 1 m apart would fly the fleet
+    into a collision: refused, naming the offsets; a scalar leader failure after the episode's
+    end (it would never happen) is refused, naming episode_length_s."""
+    from auv_envs import formation_v0
+
+    with pytest.raises(ValueError, match="formation slots.*lateral_offsets_m"):
+        formation_v0.parallel_env(lateral_offsets_m=(0.0, -1.0, 7.0), along_track_offsets_m=0.0)
+    with pytest.raises(ValueError, match=r"leader_failure_time must be in \[0.0, 300.0\]"):
+        formation_v0.parallel_env(leader_failure_time=301.0)

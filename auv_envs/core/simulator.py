@@ -376,13 +376,14 @@ class Simulator:
         formation slots at ``start.arc_length_m`` on every pipeline; or, with the start arc
         length drawn per episode, the slots at every point of its range on every pipeline
         (sampled at ``table_spacing_m``, at most :data:`START_CHECK_POINTS` points per
-        pipeline)."""
-        start, name, dmin = self.config.start, self._separation_name, self.min_start_separation_m
+        pipeline). With fixed positions the slots at ``start.arc_length_m`` are checked too:
+        slots that close would fly the fleet into a collision."""
+        start = self.config.start
         if start.positions_m is not None:
-            pos = np.asarray(start.positions_m, dtype=float)[None]
-            where = np.zeros(1)
-            what = "start.positions_m"
-        elif self._start_arc is None:
+            fixed = np.asarray(start.positions_m, dtype=float)[None]
+            self._refuse_close(fixed, np.zeros(1), np.zeros(1, dtype=np.intp),
+                               "start.positions_m", True)  # fmt: skip
+        if start.positions_m is not None or self._start_arc is None:
             pipe = np.arange(len(self.pipelines), dtype=np.intp)
             pos = self._slot_poses(pipe, None)[0]
             where = np.full(pipe.shape, start.arc_length_m)
@@ -398,6 +399,14 @@ class Simulator:
             pipe, where = np.concatenate(pipes), np.concatenate(s0s)
             pos = self._slot_poses(pipe, where)[0]
             what = "the formation slots along start.arc_length_range_m (start_arc_length_m)"
+        self._refuse_close(pos, where, pipe, what, False)
+
+    def _refuse_close(self, pos: np.ndarray, where: np.ndarray, pipe: np.ndarray, what: str,
+                      fixed: bool) -> None:  # fmt: skip
+        """``ValueError`` naming the pair and the options to move when two of the start
+        positions ``pos (n, V, 3)`` (the leader at arc lengths ``where`` of pipelines ``pipe``)
+        are closer than ``min_start_separation_m``; ``fixed``: they are ``start.positions_m``."""
+        name, dmin = self._separation_name, self.min_start_separation_m
         bad = np.flatnonzero(self._too_close(pos))
         if bad.size == 0:
             return
@@ -407,7 +416,7 @@ class Simulator:
         dist[self._diagonal] = np.inf
         i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
         i, j = min(i, j), max(i, j)
-        if start.positions_m is not None:
+        if fixed:
             at, hint = "", f"start.positions_m[{i}] and start.positions_m[{j}]"
         else:
             at = f" with the leader at arc length {where[r]:.2f} m of pipeline {int(pipe[r])}"

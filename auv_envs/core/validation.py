@@ -92,8 +92,11 @@ def check_int(name: str, value: Any, low: int | None = None, high: int | None = 
     """An integer (not a bool, not a float) within ``[low, high]``."""
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value[()]
-    accepted = f"an integer in [{low if low is not None else '-inf'}, "
-    accepted += f"{high if high is not None else 'inf'}]"
+    if low is None and high is None:
+        accepted = "an integer"
+    else:
+        accepted = f"an integer in [{low if low is not None else '-inf'}, "
+        accepted += f"{high if high is not None else 'inf'}]"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
         raise OptionTypeError(f"{name} must be {accepted}, got {value!r} ({_type_name(value)})")
     v = int(value)

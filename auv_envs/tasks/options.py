@@ -582,8 +582,7 @@ class FormationOptions(_TaskOptions):
         return field_names(self.message_mode, self.message_size)
 
     def _check_message(self, channel: ChannelConfig) -> None:
-        size = check_int("message_size", self.message_size, 1)
-        check_range("message_size", size, 1, MAX_MESSAGE_SIZE)
+        size = check_int("message_size", self.message_size, 1, MAX_MESSAGE_SIZE)
         if size != 1 and self.message_mode != "learned":
             raise ValueError(
                 f"message_size applies to message_mode='learned' only (1 with "
@@ -645,19 +644,21 @@ class FormationOptions(_TaskOptions):
         object.__setattr__(self, "leader_timeout_s", timeout)
 
     def _check_failure_time(self) -> None:
-        """``leader_failure_time``: None, a time >= 0 s, or ``[lo, hi]`` with ``0 <= lo <= hi
-        <= episode_length_s`` (stored as a tuple of floats)."""
+        """``leader_failure_time``: None, a time in ``[0, episode_length_s]``, or ``[lo, hi]``
+        with ``0 <= lo <= hi <= episode_length_s`` (stored as a tuple of floats): a failure
+        after the episode's end would never happen."""
         t, name = self.leader_failure_time, "leader_failure_time"
         if t is None:
             return
+        length = self.episode_length_s
         if np.ndim(t) == 0 or isinstance(t, (str, bytes)):
-            object.__setattr__(self, name, check_range(name, t, 0.0, unit="s"))
+            t = check_range(name, t, 0.0, length, unit="s (episode_length_s)")
+            object.__setattr__(self, name, t)
             return
         if isinstance(t, Mapping) or np.ndim(t) != 1 or len(t) != 2:
             raise OptionTypeError(
                 f"{name} must be None, a time in s or [lo, hi] (s, drawn per episode), got {t!r}"
             )
-        length = self.episode_length_s
         lo, hi = (
             check_range(f"{name}[{i}]", v, 0.0, length, unit="s (episode_length_s)")
             for i, v in enumerate(t)

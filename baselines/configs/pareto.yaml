@@ -78,8 +78,9 @@ event:                      # analytic_event: a message when the followers' pred
   max_interval_s: 5.0       # heartbeat (s), < the env's leader_timeout_s (10 s)
 messages:                   # hand-made messages (auv_envs.core.messages) under the same trigger at
   modes: [arc_length_rate, arc_length_timestamp, next_stop]  # event.thresholds_m: s_1 with its
-  periodic: true            # rate, with its send time, with the leader's next planned stop; and
-                            # under the periodic broadcast at periodic.periods_s
+  periodic: false           # rate, with its send time, with the leader's next planned stop
+                            # (true: also under the periodic broadcast at periodic.periods_s;
+                            # their steps do not take the fused path: 3x the runs, hours)
 # Learned transmit gates (train.train_sb3 run folders, model.zip paths or shipped model names),
 # each with the env options it was trained for: the shipped gates learned under a 32 bit/s
 # budget (one 32-bit message a second at most) at two prices of a message
