@@ -294,6 +294,12 @@ def _check_algo(algo: dict[str, Any]) -> None:
 def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
     """The validated config with every default filled in (a new dict; ``raw`` is untouched)."""
     cfg = copy.deepcopy(dict(raw))
+    trainer = cfg.get("trainer")
+    if trainer in ("rllib", "mappo"):
+        raise ValueError(
+            f"this config says trainer: {trainer}, a train.train_{trainer} config: run "
+            f"python -m train.train_{trainer} --config FILE --out DIR"
+        )
     check_keys("top level", cfg, TOP_KEYS)
     for key in ("env", "algo"):
         if key not in cfg:

@@ -308,7 +308,9 @@ class SimConfig:
         if self.start.positions_m is not None and len(self.start.positions_m) != n:
             raise ValueError(
                 f"start.positions_m has {len(self.start.positions_m)} rows but there are {n} "
-                "vehicles (len(lateral_offsets_m))"
+                "vehicles (len(lateral_offsets_m)): give one row per vehicle, or "
+                "start={'positions_m': None, ...} to start the fleet in its formation slots "
+                "(a start dict updates the default start, the paper's three positions)"
             )
         if not isinstance(self.start.headings_rad, float) and len(self.start.headings_rad) != n:
             raise ValueError(f"start.headings_rad must be a number or have {n} entries")
