@@ -18,7 +18,29 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["deterministic_actions", "load_obs_normalizer", "obs_normalizer_for", "obs_stats_path"]
+__all__ = [
+    "deterministic_actions",
+    "formation_env_mode",
+    "load_obs_normalizer",
+    "obs_normalizer_for",
+    "obs_stats_path",
+]
+
+
+def formation_env_mode(env, who: str) -> tuple[Any, str, tuple[str, ...]]:
+    """``(task, mode, agent names)`` of a formation ``env`` that a fleet policy (``who``, for
+    the error) acts on: ``"dict"`` for a PettingZoo env (``{agent: obs}`` in and out),
+    ``"batch"`` for a batched task or formation vector env (``(E, V, obs_dim)``);
+    ``TypeError`` for anything else."""
+    import gymnasium
+
+    base = getattr(env, "unwrapped", env)
+    task = getattr(base, "task", base)
+    if hasattr(base, "possible_agents") and not isinstance(base, gymnasium.Env):
+        return task, "dict", tuple(base.possible_agents)
+    if hasattr(env, "agent_names") and hasattr(task, "layout"):
+        return task, "batch", tuple(env.agent_names)
+    raise TypeError(f"{who} needs a formation env or task, got {env!r}")
 
 
 def _task_of(env) -> Any:

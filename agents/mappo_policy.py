@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from agents.learned_common import formation_env_mode
 from auv_envs.yaml_io import safe_load
 
 __all__ = [
@@ -202,20 +203,11 @@ class MAPPOPolicy:
     :func:`build_actor`) and the run's resolved ``config``."""
 
     def __init__(self, actors: dict[str, Any], env, config: dict[str, Any]):
-        import gymnasium
-
         from agents.analytic_policy import AnalyticPolicy
 
         self.config = config
         self.actors = dict(actors)
-        base = getattr(env, "unwrapped", env)
-        task = getattr(base, "task", base)
-        if hasattr(base, "possible_agents") and not isinstance(base, gymnasium.Env):
-            self._mode, self._names = "dict", tuple(base.possible_agents)
-        elif hasattr(env, "agent_names") and hasattr(task, "layout"):
-            self._mode, self._names = "batch", tuple(env.agent_names)
-        else:
-            raise TypeError(f"MAPPOPolicy needs a formation env or task, got {env!r}")
+        task, self._mode, self._names = formation_env_mode(env, "MAPPOPolicy")
         options = (config.get("env") or {}).get("options") or {}
         layout = FleetLayout.of(task, bool(options.get("follower_transmit", False)))
         saved = config.get("layout")

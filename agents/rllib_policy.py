@@ -116,7 +116,7 @@ class RLlibPolicy:
     """
 
     def __init__(self, modules: dict[str, Any], env, config: dict[str, Any]):
-        import gymnasium
+        from agents.learned_common import formation_env_mode
 
         env_cfg = config.get("env") or {}
         self.config = config
@@ -127,14 +127,7 @@ class RLlibPolicy:
             )
         self.modules = dict(modules)
         self.seed: int | None = None
-        base = getattr(env, "unwrapped", env)
-        task = getattr(base, "task", base)
-        if hasattr(base, "possible_agents") and not isinstance(base, gymnasium.Env):
-            self._mode, self._names = "dict", tuple(base.possible_agents)
-        elif hasattr(env, "agent_names") and hasattr(task, "layout"):
-            self._mode, self._names = "batch", tuple(env.agent_names)
-        else:
-            raise TypeError(f"RLlibPolicy needs a formation env or task, got {env!r}")
+        task, self._mode, self._names = formation_env_mode(env, "RLlibPolicy")
         if len(self._names) < 2 or not self._names[0].startswith("leader"):
             raise ValueError(
                 f"RLlibPolicy drives a formation (a leader and followers); this env has the "
