@@ -135,7 +135,7 @@ class ConcatVecEnv(_vec_env_base()):
 
     def reset(self):
         obs = np.concatenate([v.reset() for v in self.venvs])
-        self.reset_infos = [info for v in self.venvs for info in v.reset_infos]
+        self._gather_reset_infos()
         self._reset_seeds()
         self._reset_options()
         return obs
@@ -156,11 +156,12 @@ class ConcatVecEnv(_vec_env_base()):
         rewards = np.concatenate([p[1] for p in parts])
         dones = np.concatenate([p[2] for p in parts])
         infos = [info for p in parts for info in p[3]]
-        for k, v in enumerate(self.venvs):  # the parts' reset infos of the sub-envs that ended
-            lo = self._bounds[k]
-            for j, info in enumerate(v.reset_infos):
-                self.reset_infos[lo + j] = info
+        self._gather_reset_infos()  # those of the sub-envs that ended and reset
         return obs, rewards, dones, infos
+
+    def _gather_reset_infos(self) -> None:
+        """``reset_infos``: the parts' reset infos, in slot order."""
+        self.reset_infos = [info for v in self.venvs for info in v.reset_infos]
 
     def close(self) -> None:
         for v in self.venvs:
