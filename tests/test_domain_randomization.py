@@ -151,6 +151,8 @@ def test_a_start_near_the_end_ends_cleanly():
     ("kw", "match"),
     [
         ({"start_arc_length_m": "random"}, "positions_m"),  # the paper's fixed start
+        ({"start_arc_length_m": 50.0}, "would ignore"),  # a number is ignored there too
+        ({"start": {"arc_length_m": 50.0}}, "would ignore"),
         ({"pipeline": "s_curve", "start_arc_length_m": "anywhere"}, "arc_length_range_m"),
         ({"pipeline": "s_curve", "start_arc_length_m": [20.0, 10.0]}, "arc_length_range_m"),
         ({"pipeline": "s_curve", "start_arc_length_m": [-1.0, 10.0]}, "arc_length_range_m"),
@@ -161,6 +163,13 @@ def test_a_start_near_the_end_ends_cleanly():
 def test_bad_start_arc_lengths_raise(kw, match):
     with pytest.raises((TypeError, ValueError), match=match):
         FormationOptions.from_kwargs(**kw)
+
+
+def test_a_fixed_start_arc_length_moves_the_slot_start():
+    near = FormationOptions.from_kwargs(start_arc_length_m=30.0, start={"positions_m": None})
+    far = FormationOptions.from_kwargs(start_arc_length_m=60.0, start={"positions_m": None})
+    assert (near.sim.start.arc_length_m, far.sim.start.arc_length_m) == (30.0, 60.0)
+    assert near.sim.start.positions_m is None and far.sim.start.arc_length_range_m is None
 
 
 def test_start_ranges_beyond_a_pipeline_raise_at_construction():

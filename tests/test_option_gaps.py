@@ -250,3 +250,25 @@ def test_vector_envs_still_auto_reset() -> None:
     a = np.zeros((2, 2), np.float32)
     for _ in range(5):  # ends every step, resets on the next: never raises
         env.step(a)
+
+
+# ------------------------------------------------------------------ string options given None
+@pytest.mark.parametrize(
+    ("kw", "valid"),
+    [
+        ({"message_mode": None}, "arc_length_rate"),
+        ({"observed_senders": None}, "leader"),
+        ({"leader_failure_mode": None}, "silent"),
+        ({"channel": {"loss_model": None}}, "gilbert_elliott"),
+        ({"channel": {"quantization": None}}, "uniform"),
+    ],
+)
+def test_a_string_option_given_none_lists_its_choices(kw, valid) -> None:
+    name = next(iter(kw["channel"])) if "channel" in kw else next(iter(kw))
+    with pytest.raises(TypeError, match=rf"{name} must be one of \(.*'{valid}'.*\), got None"):
+        formation_v0.parallel_env(**kw)
+
+
+def test_the_reference_variant_given_none_lists_its_choices() -> None:
+    with pytest.raises(TypeError, match=r"reference_variant must be one of \('paper', 'feed"):
+        gym.make(FOLLOWER, reference_variant=None)

@@ -7,7 +7,7 @@ What the parameters mean: :mod:`auv_envs.core.channel` (the model).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from auv_envs.core.validation import coerce_fields
 
@@ -92,14 +92,14 @@ class ChannelConfig:
     """
 
     message_bits: int = 32
-    quantization: str = "float32"
+    quantization: str = field(default="float32", metadata={"choices": QUANTIZATIONS})
     value_min: float = 0.0
     value_max: float = 1000.0
     bandwidth_bps: float = 100.0
     bucket_capacity_bits: float | None = None
     sound_speed_mps: float = 1500.0
     propagation_delay: bool = True
-    loss_model: str = "none"
+    loss_model: str = field(default="none", metadata={"choices": LOSS_MODELS})
     loss_probability: float = 0.0
     ge_p_good_to_bad: float = 0.05
     ge_p_bad_to_good: float = 0.25

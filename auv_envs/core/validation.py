@@ -136,8 +136,10 @@ def coerce_fields(obj: Any, prefix: str | None = None) -> None:
 
     Fields annotated ``float`` (or ``float | None``, ``None`` allowed) must be real numbers (not
     ``bool``, not ``str``) and are stored as ``float``; ``int`` fields must be integers; ``bool``
-    fields must be bools; ``str`` fields strings. Ranges stay the job of each class's own
-    checks. ``prefix`` (default: the class name) starts the option's name in the messages.
+    fields must be bools; ``str`` fields strings (the message names the accepted values where the
+    field's metadata lists them: ``field(default=..., metadata={"choices": (...)})``). Ranges
+    stay the job of each class's own checks. ``prefix`` (default: the class name) starts the
+    option's name in the messages.
     """
     prefix = type(obj).__name__ if prefix is None else prefix
     for f in dataclasses.fields(obj):
@@ -154,8 +156,10 @@ def coerce_fields(obj: Any, prefix: str | None = None) -> None:
             value = check_bool(name, value)
         elif ann in _STR:
             if not isinstance(value, str):
+                choices = f.metadata.get("choices")
+                which = f"one of {tuple(choices)}" if choices else "a string"
                 raise OptionTypeError(
-                    f"{name} must be a string, got {value!r} ({_type_name(value)})"
+                    f"{name} must be {which}, got {value!r} ({_type_name(value)})"
                 )
         else:
             continue

@@ -304,7 +304,7 @@ def _sim_changes(kw: dict[str, Any]) -> dict[str, Any]:
 
 
 def _start(kw: dict[str, Any], default: StartConfig) -> StartConfig:
-    start = kw.pop("start", None)
+    start = start_spec = kw.pop("start", None)
     if start is None:
         start = default
     elif isinstance(start, Mapping):
@@ -324,7 +324,18 @@ def _start(kw: dict[str, Any], default: StartConfig) -> StartConfig:
         changes["arc_length_range_m"] = None
     if not check_bool("randomize_start", kw.pop("randomize_start", True)):
         changes.update(position_noise_m=0.0, heading_noise_rad=0.0, speed_noise_mps=0.0)
-    return dataclasses.replace(start, **changes) if changes else start
+    out = dataclasses.replace(start, **changes) if changes else start
+    given_arc = "arc_length_m" in changes or (
+        isinstance(start_spec, Mapping) and "arc_length_m" in start_spec
+    )
+    if given_arc and out.positions_m is not None:
+        raise ValueError(
+            f"start_arc_length_m (start.arc_length_m) = {out.arc_length_m!r} places the fleet in "
+            "its formation slots at that arc length, but the start has fixed positions "
+            "(start.positions_m, the paper's initial positions on its pipeline), which it would "
+            "ignore: give start={'positions_m': None} to start in the slots"
+        )
+    return out
 
 
 _START_FIELDS = sorted(f.name for f in dataclasses.fields(StartConfig))
@@ -508,18 +519,18 @@ class FormationOptions(_TaskOptions):
     sim: SimConfig = field(default_factory=lambda: SimConfig(channel=default_channel(0.1)))
     episode_length_s: float = 300.0
     reward_weights: FormationRewardWeights = field(default_factory=FormationRewardWeights)
-    message_mode: str = "arc_length"
+    message_mode: str = field(default="arc_length", metadata={"choices": MESSAGE_MODES})
     message_size: int = 1
     transmit_gate: bool = True
     follower_transmit: bool = True
-    observed_senders: str = "all"
+    observed_senders: str = field(default="all", metadata={"choices": OBSERVED_SENDERS})
     broadcast_period_s: float | None = None
     collision_distance_m: float = 2.0
     near_miss_distance_m: float = 5.0
     terminate_on_collision: bool = True
     #: None (never), a time (s) or ``[lo, hi]`` (s): drawn per episode uniformly in it
     leader_failure_time: float | tuple[float, float] | None = None
-    leader_failure_mode: str = "stop"
+    leader_failure_mode: str = field(default="stop", metadata={"choices": LEADER_FAILURE_MODES})
     leader_timeout_s: float | None = None
     #: leader mission speed profile (mission data, known to the leader's policy only):
     #: points of interest where it slows or holds station (:mod:`auv_envs.core.mission`)
@@ -796,7 +807,9 @@ class FormationFollowerOptions(FormationOptions):
     """
 
     learner: int = 1
-    reference_variant: str = "feedforward"
+    reference_variant: str = field(
+        default="feedforward", metadata={"choices": ("paper", "feedforward")}
+    )
 
     def __post_init__(self) -> None:
         super().__post_init__()
