@@ -12,14 +12,15 @@ mixture trains on several of them at once: each entry of ::
         - {share: 1, options: {}}         # the shared options alone
 
 is a batched VecEnv of its own (``env.options`` updated by the entry's ``options``), with
-``round(num_envs * share / total share)`` of the ``num_envs`` sub-envs (``share`` a number > 0,
-1 when left out; scenarios for the formation kinds; every entry at least one,
-:func:`split_counts`), and :class:`ConcatVecEnv` puts them side by side as one SB3 VecEnv: slots
-of entry 0 first, then entry 1, ... Sub-env (scenario) ``i`` of the whole is seeded ``seed +
-i``, as without a mixture. Every entry must give the same observation and action spaces (a
-fleet-size mixture needs a follower observation that does not grow with the fleet); otherwise
-``ValueError`` names the entries. Evaluation flies ``env.options`` + ``eval.options`` (one
-distribution, comparable across runs); the benchmark flies the rest. """
+``round(num_envs * share / total share)`` of the ``num_envs`` sub-envs (``share``: a number
+> 0, 1 when left out; scenarios for the formation kinds; every entry at least one,
+:func:`split_counts`), and :class:`ConcatVecEnv` puts them side by side as one SB3 VecEnv:
+slots of entry 0 first, then entry 1, ... Sub-env (scenario) ``i`` of the whole is seeded
+``seed + i``, as without a mixture. Every entry must give the same observation and action
+spaces (a fleet-size mixture needs a follower observation that does not grow with the fleet);
+otherwise ``ValueError`` names the entries. Evaluation flies ``env.options`` +
+``eval.options`` (one distribution, comparable across runs); the benchmark flies the rest.
+"""
 
 from __future__ import annotations
 
