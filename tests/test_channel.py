@@ -473,3 +473,41 @@ def test_tdma_gates_requests_outside_the_slot() -> None:
     owner = np.floor(np.arange(30) * 0.1 / 0.5 + 1e-9).astype(int) % 3
     np.testing.assert_array_equal(sends, owner[:, None] == np.arange(3)[None, :])
     assert np.all(chan.dropped_schedule_count + chan.sent_count == 30)
+
+
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        ChannelConfig(),
+        ChannelConfig(loss_model="snr", blackout_start_s=2.0, blackout_end_s=4.0),
+        ChannelConfig(loss_model="gilbert_elliott", ge_p_good_to_bad=0.3, ge_p_bad_to_good=0.2),
+        ChannelConfig(loss_model="bernoulli", loss_probability=0.3, bandwidth_bps=60.0),
+    ],
+    ids=["default", "snr-blackout", "gilbert-elliott", "bernoulli-budget"],
+)
+def test_threaded_compiled_step_equals_numpy_step(monkeypatch, cfg: ChannelConfig) -> None:
+    """The instantaneous link's threaded kernel (envs over the Numba threads, in blocks of
+    ``BLOCK_ENVS``: two whole blocks and a partial one here) leaves the NumPy step's state."""
+    pytest.importorskip("numba")
+    from auv_envs.core import channel as channel_module
+    from auv_envs.core import channel_kernel
+    from auv_envs.core.kernels import BLOCK_ENVS
+
+    monkeypatch.setattr(channel_module, "_channel_kernel", channel_kernel._channel_kernel_parallel)
+    E, V = 2 * BLOCK_ENVS + 5, 7
+    ref, fast = AcousticChannel(cfg, E, V), AcousticChannel(cfg, E, V)
+    ref.use_kernel = False
+    r_ref, r_fast, r = np.random.default_rng(0), np.random.default_rng(0), np.random.default_rng(5)
+    names = ["tokens", "bits_sent", "dropped_budget", "sent_count", "dropped_budget_count",
+             "bits_sent_total", "pending_value", "pending_tx_time_s", "pending_arrival_s",
+             "last_value", "last_rx_time_s", "last_tx_time_s", "delivered", "delivered_count",
+             "lost_count", "overwritten_count", "blackout_lost_count", "ge_state"]  # fmt: skip
+    for k in range(60):
+        pos = r.uniform(-900.0, 900.0, (E, V, 3))  # delays of up to about one step
+        tx, val = r.random((E, V)) < 0.6, r.uniform(0.0, 500.0, (E, V))
+        t = np.full(E, k * 0.1)
+        ref.step(t, 0.1, pos, tx, val, r_ref)
+        fast.step(t, 0.1, pos, tx, val, r_fast)
+        for n in names:
+            np.testing.assert_array_equal(getattr(ref, n), getattr(fast, n), err_msg=n)
+    assert ref.delivered_count.sum() > 0 and ref.overwritten_count.sum() > 0

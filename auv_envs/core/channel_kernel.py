@@ -17,12 +17,14 @@ import math
 
 import numpy as np
 
+from auv_envs.core.kernels import BLOCK_ENVS
+
 try:
     import numba as _numba
 except ImportError:  # pragma: no cover - numba is optional
     _numba = None
 
-_channel_kernel = _airtime_kernel = None
+_channel_kernel = _channel_kernel_parallel = _airtime_kernel = None
 _NO_DRAWS = np.empty((0, 0, 0, 1))  # the draws of loss model "none"
 #: the fates of a link's packet (:func:`_link_fate`)
 FATE_OK, FATE_LOST, FATE_DARK = 0, 1, 2
@@ -34,20 +36,18 @@ SNR_PAPER, SNR_AIRTIME = 0, 1
 
 if _numba is not None:
 
-    @_numba.njit(cache=True, nogil=True)
-    def _deliver_env(ei, t_end, pv, ptx, parr, lv, lrx, ltx, delivered, dcount):
-        V = pv.shape[1]
-        for s in range(V):
-            for r in range(V):
-                if parr[ei, s, r] <= t_end:
-                    lv[ei, s, r] = pv[ei, s, r]
-                    lrx[ei, s, r] = parr[ei, s, r]
-                    ltx[ei, s, r] = ptx[ei, s, r]
-                    parr[ei, s, r] = np.inf
-                    delivered[ei, s, r] = True
-                    dcount[ei, s, r] += 1
+    @_numba.njit(cache=True, nogil=True, inline="always")
+    def _deliver_link(ei, s, r, t_end, pv, ptx, parr, lv, lrx, ltx, delivered, dcount):
+        """Deliver link (ei, s, r)'s pending message if it arrives by ``t_end``."""
+        if parr[ei, s, r] <= t_end:
+            lv[ei, s, r] = pv[ei, s, r]
+            lrx[ei, s, r] = parr[ei, s, r]
+            ltx[ei, s, r] = ptx[ei, s, r]
+            parr[ei, s, r] = np.inf
+            delivered[ei, s, r] = True
+            dcount[ei, s, r] += 1
 
-    @_numba.njit(cache=True, nogil=True)
+    @_numba.njit(cache=True, nogil=True, inline="always")
     def _ge_survives(ei, s, r, draws, prm, ge_state):
         """Advance the Gilbert-Elliott chain of link (ei, s, r) by one message; not lost?"""
         st = ge_state[ei, s, r]
@@ -61,7 +61,7 @@ if _numba is not None:
         ge_state[ei, s, r] = 1 if bad else 0
         return not (draws[ei, s, r, 1] < (prm[14] if bad else prm[13]))
 
-    @_numba.njit(cache=True, nogil=True)
+    @_numba.njit(cache=True, nogil=True, inline="always")
     def _link_fate(ei, s, r, pos, t0, code, prm, draws, ge_state, snr_order, sl, nl, tail,
                    dark_on, dark_start, dark_end):  # fmt: skip
         """The shared part of a packet on link (ei, s, r) sent at ``t0``: its range, arrival
@@ -101,53 +101,83 @@ if _numba is not None:
             return arrival, FATE_DARK
         return arrival, FATE_OK if ok else FATE_LOST
 
+    @_numba.njit(cache=True, nogil=True, inline="always")
+    def _channel_env(ei, t, dt, pos, tx, decoded, draws, code, prm, tokens, bits_sent, dropped,
+                     sent_count, dropped_count, bits_total, pv, ptx, parr, lv, lrx, ltx,
+                     delivered, dcount, lost, overwritten, ge_state, dark_lost):  # fmt: skip
+        """The instantaneous link's step of env ``ei`` (``AcousticChannel.step``'s NumPy path):
+        link by link, the pending message delivered if it arrives by ``t + dt``, then the new
+        one (its sender's budget settled first) written and delivered if it arrives by then.
+        Each link's state depends on that link and its sender only, so this order gives the
+        reference's values (which delivers every link, then writes every new message, then
+        delivers again)."""
+        bw, cap, bits, rtol = prm[0], prm[1], prm[2], prm[3]
+        sl_minus_nl = prm[7]
+        dark_start, dark_end = prm[16], prm[17]
+        dark_on = dark_end > dark_start
+        V = tokens.shape[1]
+        te = t[ei]
+        t_end = te + dt
+        for s in range(V):
+            tokens[ei, s] = min(tokens[ei, s] + bw * dt, cap)
+            afford = tokens[ei, s] >= bits * (1.0 - rtol)
+            sent = tx[ei, s] and afford
+            if sent:
+                tokens[ei, s] = max(tokens[ei, s] - bits, 0.0)
+            bits_sent[ei, s] = bits if sent else 0.0
+            dropped[ei, s] = tx[ei, s] and not afford
+            sent_count[ei, s] += 1 if sent else 0
+            dropped_count[ei, s] += 1 if dropped[ei, s] else 0
+            bits_total[ei, s] += bits_sent[ei, s]
+            value = decoded[ei, s]
+            for r in range(V):
+                # the pending message delivered, the new one written, it delivered
+                delivered[ei, s, r] = False
+                _deliver_link(ei, s, r, t_end, pv, ptx, parr, lv, lrx, ltx, delivered, dcount)
+                if not sent or r == s:
+                    continue
+                arrival, fate = _link_fate(ei, s, r, pos, te, code, prm, draws, ge_state,
+                                           SNR_PAPER, sl_minus_nl, 0.0, 0.0, dark_on,
+                                           dark_start, dark_end)  # fmt: skip
+                if fate == FATE_DARK:
+                    dark_lost[ei, s, r] += 1
+                    continue
+                if fate == FATE_LOST:
+                    lost[ei, s, r] += 1
+                    continue
+                if math.isfinite(parr[ei, s, r]):
+                    overwritten[ei, s, r] += 1
+                pv[ei, s, r] = value
+                ptx[ei, s, r] = te
+                parr[ei, s, r] = arrival
+                _deliver_link(ei, s, r, t_end, pv, ptx, parr, lv, lrx, ltx, delivered, dcount)
+
     @_numba.njit(cache=True, nogil=True)
     def _channel_kernel_impl(t, dt, pos, tx, decoded, draws, code, prm, tokens, bits_sent,
                              dropped, sent_count, dropped_count, bits_total, pv, ptx, parr, lv,
                              lrx, ltx, delivered, dcount, lost, overwritten, ge_state,
                              dark_lost):  # fmt: skip
-        bw, cap, bits, rtol = prm[0], prm[1], prm[2], prm[3]
-        sl_minus_nl = prm[7]
-        dark_start, dark_end = prm[16], prm[17]
-        dark_on = dark_end > dark_start
-        E, V = tokens.shape[0], tokens.shape[1]
-        for ei in range(E):
-            t_end = t[ei] + dt
-            for s in range(V):
-                tokens[ei, s] = min(tokens[ei, s] + bw * dt, cap)
-                for r in range(V):
-                    delivered[ei, s, r] = False
-            _deliver_env(ei, t_end, pv, ptx, parr, lv, lrx, ltx, delivered, dcount)
-            for s in range(V):
-                afford = tokens[ei, s] >= bits * (1.0 - rtol)
-                sent = tx[ei, s] and afford
-                if sent:
-                    tokens[ei, s] = max(tokens[ei, s] - bits, 0.0)
-                bits_sent[ei, s] = bits if sent else 0.0
-                dropped[ei, s] = tx[ei, s] and not afford
-                sent_count[ei, s] += 1 if sent else 0
-                dropped_count[ei, s] += 1 if dropped[ei, s] else 0
-                bits_total[ei, s] += bits_sent[ei, s]
-                if not sent:
-                    continue
-                for r in range(V):
-                    if r == s:
-                        continue
-                    arrival, fate = _link_fate(ei, s, r, pos, t[ei], code, prm, draws, ge_state,
-                                               SNR_PAPER, sl_minus_nl, 0.0, 0.0, dark_on,
-                                               dark_start, dark_end)  # fmt: skip
-                    if fate == FATE_DARK:
-                        dark_lost[ei, s, r] += 1
-                        continue
-                    if fate == FATE_LOST:
-                        lost[ei, s, r] += 1
-                        continue
-                    if math.isfinite(parr[ei, s, r]):
-                        overwritten[ei, s, r] += 1
-                    pv[ei, s, r] = decoded[ei, s]
-                    ptx[ei, s, r] = t[ei]
-                    parr[ei, s, r] = arrival
-            _deliver_env(ei, t_end, pv, ptx, parr, lv, lrx, ltx, delivered, dcount)
+        """The instantaneous link's step of every env (:func:`_channel_env`), in place."""
+        for ei in range(tokens.shape[0]):
+            _channel_env(ei, t, dt, pos, tx, decoded, draws, code, prm, tokens, bits_sent,
+                         dropped, sent_count, dropped_count, bits_total, pv, ptx, parr, lv, lrx,
+                         ltx, delivered, dcount, lost, overwritten, ge_state,
+                         dark_lost)  # fmt: skip
+
+    @_numba.njit(cache=True, nogil=True, parallel=True)
+    def _channel_kernel_parallel(t, dt, pos, tx, decoded, draws, code, prm, tokens, bits_sent,
+                                 dropped, sent_count, dropped_count, bits_total, pv, ptx, parr,
+                                 lv, lrx, ltx, delivered, dcount, lost, overwritten, ge_state,
+                                 dark_lost):  # fmt: skip
+        """:func:`_channel_kernel_impl` with the envs (independent of each other) spread over
+        the Numba threads in blocks of ``BLOCK_ENVS``: the same values."""
+        E = tokens.shape[0]
+        for b in _numba.prange((E + BLOCK_ENVS - 1) // BLOCK_ENVS):
+            for ei in range(b * BLOCK_ENVS, min(E, (b + 1) * BLOCK_ENVS)):
+                _channel_env(ei, t, dt, pos, tx, decoded, draws, code, prm, tokens, bits_sent,
+                             dropped, sent_count, dropped_count, bits_total, pv, ptx, parr, lv,
+                             lrx, ltx, delivered, dcount, lost, overwritten, ge_state,
+                             dark_lost)  # fmt: skip
 
     _channel_kernel = _channel_kernel_impl
 

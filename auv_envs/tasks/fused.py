@@ -59,6 +59,7 @@ import numpy as np
 from auv_envs.core import kernels as ck
 from auv_envs.core import state as st
 from auv_envs.core.channel import _NO_DRAWS, _airtime_kernel, _channel_kernel
+from auv_envs.core.channel_kernel import _channel_kernel_parallel
 from auv_envs.tasks import kernels as tk
 from auv_envs.tasks.actions import as_float_array, check_actions
 from auv_envs.tasks.coverage import _update_kernel, _update_parallel
@@ -349,7 +350,7 @@ def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done, in
     if has_ch and chan[-1][0]:  # airtime mode
         _airtime_kernel(chan[3], dt, sent_from, *chan[4:])
     elif has_ch:
-        _channel_kernel(chan[3], dt, sent_from, *chan[4:-1])
+        _channel_kernel_parallel(chan[3], dt, sent_from, *chan[4:-1])
     leader_failure(state, track, form[13], form[14], fail)
     lat, psi_start, pipe_idx, k1, ob = obsv
     ck.observe_parallel(state, pidx, lat, psi_start, pipe_idx, k1, tab, kmax, ds, nsamp, lengths,
@@ -359,8 +360,8 @@ def threaded_step(dyn, chan, fail, obsv, own, shared, form, cov, terms, done, in
                                 inv, low, high, obs)  # fmt: skip
     has_shared, ref, val, t_new, others, msg_scale, age_scale, age_bound, lane, own_dim = shared
     if has_shared:
-        tk.shared_observation(ref, val, t_new, others, msg_scale, age_scale, age_bound, lane,
-                              own_dim, obs)  # fmt: skip
+        tk.shared_observation_parallel(ref, val, t_new, others, msg_scale, age_scale, age_bound,
+                                       lane, own_dim, obs)  # fmt: skip
     (has_form, l0, lat_d, alt, psi0, ftab, flen, fds, fnsamp, fkmax, delta, dist, slot, leader,
      failed, sigma_lead) = form  # fmt: skip
     seen, sigma_lo, sigma_hi = cov[:3]

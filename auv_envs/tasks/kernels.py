@@ -133,12 +133,13 @@ if HAVE_NUMBA:
     own_observation_parallel = _make_own(True)
 
     @_jit
-    def shared_observation(last_rx, last_value, time_s, others, message_scale, age_scale,
-                           age_bound, lane, start, out):  # fmt: skip
-        """Shared part: per other agent (value, age, never) then the lane, from column start."""
-        E, V = out.shape[0], out.shape[1]
+    def _shared_rows(e0, e1, last_rx, last_value, time_s, others, message_scale, age_scale,
+                     age_bound, lane, start, out):  # fmt: skip
+        """Shared part of the observation of env rows ``e0 .. e1 - 1`` (see
+        :func:`shared_observation`)."""
+        V = out.shape[1]
         K = others.shape[1]
-        for e in range(E):
+        for e in range(e0, e1):
             for i in range(V):
                 col = out[e, i]
                 for k in range(K):
@@ -156,6 +157,26 @@ if HAVE_NUMBA:
                         col[c + 2] = 0.0
                 col[start + 3 * K] = lane[i, 0]
                 col[start + 3 * K + 1] = lane[i, 1]
+
+    def _make_shared(parallel: bool):
+        loop = numba.prange if parallel else range
+        block = BLOCK_ENVS if parallel else _ONE_BLOCK
+
+        @numba.njit(cache=True, parallel=parallel, nogil=True)
+        def shared_kernel(last_rx, last_value, time_s, others, message_scale, age_scale,
+                          age_bound, lane, start, out):  # fmt: skip
+            """Shared part: per other agent (value, age, never) then the lane, from column
+            start."""
+            E = out.shape[0]
+            for b in loop((E + block - 1) // block):
+                e0 = b * block
+                _shared_rows(e0, min(E, e0 + block), last_rx, last_value, time_s, others,
+                             message_scale, age_scale, age_bound, lane, start, out)  # fmt: skip
+
+        return shared_kernel
+
+    shared_observation = _make_shared(False)
+    shared_observation_parallel = _make_shared(True)
 
     @_jit
     def formation(sigma1, pipe_idx, state, l0, d, alt, psi0, table, lengths, ds, nsamp, kmax,

@@ -494,7 +494,9 @@ class ObservationLayout:
                 ref, val = _age_reference_s(ch), ch.last_value
                 if rows is not None:
                     ref, val = ref[rows], val[rows]
-                tk.shared_observation(
+                shared = (tk.shared_observation_parallel if E * V >= tk.PARALLEL_THRESHOLD
+                          else tk.shared_observation)  # fmt: skip
+                shared(
                     ref, val, t, self._others_c, float(self.message_scale), AGE_SCALE,
                     AGE_BOUND, self._lane_c, self.own_dim, out,
                 )  # fmt: skip
