@@ -140,20 +140,21 @@ if HAVE_NUMBA:
         V = out.shape[1]
         K = others.shape[1]
         for e in range(e0, e1):
+            te = time_s[e]
+            age_never = min(max(te / age_scale, 0.0), age_bound)  # no information yet: age t
             for i in range(V):
                 col = out[e, i]
                 for k in range(K):
                     j = others[i, k]
                     rx = last_rx[e, j, i]
-                    never = rx == -np.inf
                     c = start + 3 * k
-                    if never:  # no information since the episode began: its age is t
+                    if rx == -np.inf:  # never received since the episode began
                         col[c] = 0.0
-                        col[c + 1] = min(max(time_s[e] / age_scale, 0.0), age_bound)
+                        col[c + 1] = age_never
                         col[c + 2] = 1.0
                     else:
                         col[c] = min(max(last_value[e, j, i] / message_scale, -1.0), 1.0)
-                        col[c + 1] = min(max((time_s[e] - rx) / age_scale, 0.0), age_bound)
+                        col[c + 1] = min(max((te - rx) / age_scale, 0.0), age_bound)
                         col[c + 2] = 0.0
                 col[start + 3 * K] = lane[i, 0]
                 col[start + 3 * K + 1] = lane[i, 1]
