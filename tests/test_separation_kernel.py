@@ -38,9 +38,9 @@ def _compiled(track: np.ndarray, end: np.ndarray, has_prev: bool = True) -> np.n
     state = np.zeros((E, V, 9))
     state[..., :3] = end
     fout = np.full((3, E, V), np.nan)
-    travel = np.empty(V)
+    scratch = np.empty((V + 1, V))
     for e in range(E):
-        tk._separation(e, state, track, has_prev, travel, fout)
+        tk._separation(e, state, track, has_prev, scratch, fout)
     return fout[1]
 
 

@@ -338,16 +338,7 @@ if HAVE_NUMBA:
         return best
 
     @_inline
-    def _end_sq(state, e, v, r):
-        """Squared end-of-step distance of vehicles v and r, in the order of NumPy's einsum
-        over (x, y, z) in the reference."""
-        dx = state[e, v, 0] - state[e, r, 0]
-        dy = state[e, v, 1] - state[e, r, 1]
-        dz = state[e, v, 2] - state[e, r, 2]
-        return (dx * dx + dz * dz) + dy * dy
-
-    @_inline
-    def _separation(e, state, track, has_prev, travel, fout):
+    def _separation(e, state, track, has_prev, scratch, fout):
         """Least distance of every vehicle of env ``e`` to any other into ``fout[1, e]``: at
         the end of the step, and with ``has_prev`` swept over it (``_swept_pair``). The same
         values as every pair's ``min(end, swept)`` (a minimum does not depend on its order;
@@ -357,19 +348,26 @@ if HAVE_NUMBA:
         (``travel``), so over the step it stays at least ``end - travel_v - travel_r`` away.
         The skip asks that bound to exceed the larger of the two minima so far by a relative
         margin of 1e-9 (the rounding of these sums and of the swept check is some 1e-16 of
-        the distances and paths involved), so a skipped check would have changed nothing."""
+        the distances and paths involved), so a skipped check would have changed nothing.
+        ``scratch (V + 1, V)``: row ``V`` the paths, rows ``v < V`` the squared end distances
+        of the pairs ``(v, r > v)``."""
         V = state.shape[1]
         for v in range(V):
             fout[1, e, v] = math.inf
         for v in range(V):
+            x, y, z = state[e, v, 0], state[e, v, 1], state[e, v, 2]
+            mv = fout[1, e, v]
             for r in range(v + 1, V):
-                d2 = _end_sq(state, e, v, r)
-                if d2 < fout[1, e, v]:
-                    fout[1, e, v] = d2
+                dx = x - state[e, r, 0]
+                dy = y - state[e, r, 1]
+                dz = z - state[e, r, 2]
+                d2 = (dx * dx + dz * dz) + dy * dy  # the order of NumPy's einsum over x, y, z
+                scratch[v, r] = d2
+                if d2 < mv:
+                    mv = d2
                 if d2 < fout[1, e, r]:
                     fout[1, e, r] = d2
-        for v in range(V):
-            fout[1, e, v] = math.sqrt(fout[1, e, v])
+            fout[1, e, v] = math.sqrt(mv)
         if not has_prev:
             return
         nsub = track.shape[2]
@@ -382,18 +380,20 @@ if HAVE_NUMBA:
                     x1, y1, z1 = state[e, v, 0], state[e, v, 1], state[e, v, 2]
                 dx, dy, dz = x1 - track[e, v, k, 0], y1 - track[e, v, k, 1], z1 - track[e, v, k, 2]
                 length += math.sqrt((dx * dx + dy * dy) + dz * dz)
-            travel[v] = length
+            scratch[V, v] = length
         for v in range(V):
+            mv, tv = fout[1, e, v], scratch[V, v]
             for r in range(v + 1, V):
-                reach = (max(fout[1, e, v], fout[1, e, r]) + (travel[v] + travel[r])) * (1.0 + 1e-9)
-                d2 = _end_sq(state, e, v, r)
+                reach = (max(mv, fout[1, e, r]) + (tv + scratch[V, r])) * (1.0 + 1e-9)
+                d2 = scratch[v, r]
                 if d2 * (1.0 - 1e-9) > reach * reach:
                     continue  # stays farther than both minima all step
                 dd = min(math.sqrt(d2), _swept_pair(track, e, v, r, state[e, v], state[e, r]))
-                if dd < fout[1, e, v]:
-                    fout[1, e, v] = dd
+                if dd < mv:
+                    mv = dd
                 if dd < fout[1, e, r]:
                     fout[1, e, r] = dd
+            fout[1, e, v] = mv
 
     @_jit
     def _terms_rows(e0, e1, ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat,
@@ -403,11 +403,11 @@ if HAVE_NUMBA:
         """Safety, failure and reward terms of env rows ``e0 .. e1 - 1`` (BaseTask._rewards'
         arithmetic); with ``has_prev`` (after a step) the safety checks swept over the step."""
         V = state.shape[1]
-        travel = np.empty(V)  # each vehicle's path length over the step (m)
+        scratch = np.empty((V + 1, V))  # _separation's
         for e in range(e0, e1):
             p = pipe_idx[e]
             if V > 1:  # each pair once (the distance is symmetric bit for bit)
-                _separation(e, state, track, has_prev, travel, fout)
+                _separation(e, state, track, has_prev, scratch, fout)
             for v in range(V):
                 o = ob[e, v]
                 y = state[e, v]
