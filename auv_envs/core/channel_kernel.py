@@ -2,7 +2,8 @@
 :meth:`auv_envs.core.channel.AcousticChannel.step`'s NumPy path, bit for bit, in place (Numba;
 without it ``_channel_kernel`` and ``_airtime_kernel`` are None and the NumPy path runs).
 
-``_channel_kernel`` is the instantaneous link (one pending slot per link); ``_airtime_kernel``
+``_channel_kernel`` is the instantaneous link (one pending slot per link;
+``_channel_kernel_parallel`` the same with the envs over the Numba threads); ``_airtime_kernel``
 the airtime mode (packets occupy the medium: one transmitter, half duplex, collisions, the
 in-flight queue of ``INFLIGHT_DEPTH`` packets per link). Both take the same arguments (the
 airtime kernel ignores the pending slot) plus, for the airtime kernel, ``air``: the tuple of
