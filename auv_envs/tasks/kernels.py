@@ -133,29 +133,51 @@ if HAVE_NUMBA:
     own_observation_parallel = _make_own(True)
 
     @_jit
-    def shared_observation(last_rx, last_value, time_s, others, message_scale, age_scale,
-                           age_bound, lane, start, out):  # fmt: skip
-        """Shared part: per other agent (value, age, never) then the lane, from column start."""
-        E, V = out.shape[0], out.shape[1]
+    def _shared_rows(e0, e1, last_rx, last_value, time_s, others, message_scale, age_scale,
+                     age_bound, lane, start, out):  # fmt: skip
+        """Shared part of the observation of env rows ``e0 .. e1 - 1`` (see
+        :func:`shared_observation`)."""
+        V = out.shape[1]
         K = others.shape[1]
-        for e in range(E):
+        for e in range(e0, e1):
+            te = time_s[e]
+            age_never = min(max(te / age_scale, 0.0), age_bound)  # no information yet: age t
             for i in range(V):
                 col = out[e, i]
                 for k in range(K):
                     j = others[i, k]
                     rx = last_rx[e, j, i]
-                    never = rx == -np.inf
                     c = start + 3 * k
-                    if never:  # no information since the episode began: its age is t
+                    if rx == -np.inf:  # never received since the episode began
                         col[c] = 0.0
-                        col[c + 1] = min(max(time_s[e] / age_scale, 0.0), age_bound)
+                        col[c + 1] = age_never
                         col[c + 2] = 1.0
                     else:
                         col[c] = min(max(last_value[e, j, i] / message_scale, -1.0), 1.0)
-                        col[c + 1] = min(max((time_s[e] - rx) / age_scale, 0.0), age_bound)
+                        col[c + 1] = min(max((te - rx) / age_scale, 0.0), age_bound)
                         col[c + 2] = 0.0
                 col[start + 3 * K] = lane[i, 0]
                 col[start + 3 * K + 1] = lane[i, 1]
+
+    def _make_shared(parallel: bool):
+        loop = numba.prange if parallel else range
+        block = BLOCK_ENVS if parallel else _ONE_BLOCK
+
+        @numba.njit(cache=True, parallel=parallel, nogil=True)
+        def shared_kernel(last_rx, last_value, time_s, others, message_scale, age_scale,
+                          age_bound, lane, start, out):  # fmt: skip
+            """Shared part: per other agent (value, age, never) then the lane, from column
+            start."""
+            E = out.shape[0]
+            for b in loop((E + block - 1) // block):
+                e0 = b * block
+                _shared_rows(e0, min(E, e0 + block), last_rx, last_value, time_s, others,
+                             message_scale, age_scale, age_bound, lane, start, out)  # fmt: skip
+
+        return shared_kernel
+
+    shared_observation = _make_shared(False)
+    shared_observation_parallel = _make_shared(True)
 
     @_jit
     def formation(sigma1, pipe_idx, state, l0, d, alt, psi0, table, lengths, ds, nsamp, kmax,
@@ -315,6 +337,64 @@ if HAVE_NUMBA:
             ax, ay, az = bx, by, bz
         return best
 
+    @_inline
+    def _separation(e, state, track, has_prev, scratch, fout):
+        """Least distance of every vehicle of env ``e`` to any other into ``fout[1, e]``: at
+        the end of the step, and with ``has_prev`` swept over it (``_swept_pair``). The same
+        values as every pair's ``min(end, swept)`` (a minimum does not depend on its order;
+        ``sqrt`` is correctly rounded, so the root of the least square is the least root),
+        with a pair's swept check skipped where it cannot lower either vehicle's minimum: its
+        relative position moves along a path no longer than the two vehicles' own paths
+        (``travel``), so over the step it stays at least ``end - travel_v - travel_r`` away.
+        The skip asks that bound to exceed the larger of the two minima so far by a relative
+        margin of 1e-9 (the rounding of these sums and of the swept check is some 1e-16 of
+        the distances and paths involved), so a skipped check would have changed nothing.
+        ``scratch (V + 1, V)``: row ``V`` the paths, rows ``v < V`` the squared end distances
+        of the pairs ``(v, r > v)``."""
+        V = state.shape[1]
+        for v in range(V):
+            fout[1, e, v] = math.inf
+        for v in range(V):
+            x, y, z = state[e, v, 0], state[e, v, 1], state[e, v, 2]
+            mv = fout[1, e, v]
+            for r in range(v + 1, V):
+                dx = x - state[e, r, 0]
+                dy = y - state[e, r, 1]
+                dz = z - state[e, r, 2]
+                d2 = (dx * dx + dz * dz) + dy * dy  # the order of NumPy's einsum over x, y, z
+                scratch[v, r] = d2
+                if d2 < mv:
+                    mv = d2
+                if d2 < fout[1, e, r]:
+                    fout[1, e, r] = d2
+            fout[1, e, v] = math.sqrt(mv)
+        if not has_prev:
+            return
+        nsub = track.shape[2]
+        for v in range(V):
+            length = 0.0
+            for k in range(nsub):
+                if k + 1 < nsub:
+                    x1, y1, z1 = track[e, v, k + 1, 0], track[e, v, k + 1, 1], track[e, v, k + 1, 2]
+                else:
+                    x1, y1, z1 = state[e, v, 0], state[e, v, 1], state[e, v, 2]
+                dx, dy, dz = x1 - track[e, v, k, 0], y1 - track[e, v, k, 1], z1 - track[e, v, k, 2]
+                length += math.sqrt((dx * dx + dy * dy) + dz * dz)
+            scratch[V, v] = length
+        for v in range(V):
+            mv, tv = fout[1, e, v], scratch[V, v]
+            for r in range(v + 1, V):
+                reach = (max(mv, fout[1, e, r]) + (tv + scratch[V, r])) * (1.0 + 1e-9)
+                d2 = scratch[v, r]
+                if d2 * (1.0 - 1e-9) > reach * reach:
+                    continue  # stays farther than both minima all step
+                dd = min(math.sqrt(d2), _swept_pair(track, e, v, r, state[e, v], state[e, r]))
+                if dd < mv:
+                    mv = dd
+                if dd < fout[1, e, r]:
+                    fout[1, e, r] = dd
+            fout[1, e, v] = mv
+
     @_jit
     def _terms_rows(e0, e1, ob, state, cos_e, ptab, pkmax, pds, pnsamp, plengths, pipe_idx, lat,
                    slope, coll_d, near_d, span, lost_d, v_lead, prog_scale, s_prev, has_prev,
@@ -322,28 +402,12 @@ if HAVE_NUMBA:
                    bits, bits_scale, delta, slot_dist, codes, terms, fout, bout):  # fmt: skip
         """Safety, failure and reward terms of env rows ``e0 .. e1 - 1`` (BaseTask._rewards'
         arithmetic); with ``has_prev`` (after a step) the safety checks swept over the step."""
+        V = state.shape[1]
+        scratch = np.empty((V + 1, V))  # _separation's
         for e in range(e0, e1):
-            V = state.shape[1]
             p = pipe_idx[e]
-            if (
-                V > 1
-            ):  # each pair once (the distance is symmetric bit for bit), minimum into fout[1]
-                for v in range(V):
-                    fout[1, e, v] = math.inf
-                for v in range(V):
-                    y = state[e, v]
-                    for r in range(v + 1, V):
-                        dx = y[0] - state[e, r, 0]
-                        dy = y[1] - state[e, r, 1]
-                        dz = y[2] - state[e, r, 2]
-                        # the order of NumPy's einsum over (x, y, z) in the reference
-                        dd = math.sqrt((dx * dx + dz * dz) + dy * dy)
-                        if has_prev:
-                            dd = min(dd, _swept_pair(track, e, v, r, y, state[e, r]))
-                        if dd < fout[1, e, v]:
-                            fout[1, e, v] = dd
-                        if dd < fout[1, e, r]:
-                            fout[1, e, r] = dd
+            if V > 1:  # each pair once (the distance is symmetric bit for bit)
+                _separation(e, state, track, has_prev, scratch, fout)
             for v in range(V):
                 o = ob[e, v]
                 y = state[e, v]
