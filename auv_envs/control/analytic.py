@@ -46,7 +46,10 @@ mission speed (the fallback above) and opens its transmit gate, broadcasting its
 along-path length. The lanes stay as they are, so the fleet keeps the lanes' lateral clearance
 from a stopped leader. With the env's ``observed_senders="leader"`` a follower observes the
 leader only: once the leader has been missing for ``leader_timeout_s`` every follower leads
-itself (its own lane at the mission speed). The commands come from
+itself (its own lane at the mission speed). With ``observed_senders="lead"`` the env has applied
+the same rule to what each follower received: the observation holds the chosen vehicle's block,
+its index (``lead_index``) and whether the follower leads itself (``lead_self``), and the law
+reads them instead (the same actions as from the default layout). The commands come from
 :class:`auv_envs.control.fleet_controller.FleetController` (dynamic level: through
 ``DynamicModel.inner_loop``) and are mapped back to normalised actions by the inverse of the
 env's action map. The leading vehicle opens its transmit gate at every step (the paper's
@@ -266,6 +269,8 @@ class AnalyticCore:
         self._scales = sc[self._cols]
         self._msg = layout.shared_start if layout.shared and self.n_vehicles > 1 else None
         self._n_slots = getattr(layout, "n_message_slots", self.n_vehicles - 1)
+        #: observed_senders="lead": the block is the chosen vehicle's (its index observed)
+        self._lead_block = self._msg is not None and getattr(layout, "lead_block", False)
         # learned mode: the message is s / arc_scale; arc_length mode: sigma / arc_scale
         self._msg_scale = layout.arc_scale_m
         #: the message's fields; the scale of the second one where the prediction uses it
@@ -522,6 +527,8 @@ class AnalyticCore:
         from the episode's start until it is first heard); a follower never heard from counts
         as alive."""
         n = x.shape[0]
+        if self._lead_block:
+            return self._lead_from_block(x, who)
         lead = who.copy()
         value, age, extra = np.zeros(n), np.zeros(n), np.zeros(n)
         never = np.zeros(n, dtype=bool)
@@ -544,6 +551,22 @@ class AnalyticCore:
                 extra[take] = x[take, col] * self._extra_scale
             found |= take
         self._last_extra = extra if self._extra_scale is not None else None
+        return lead, value, age, never
+
+    def _lead_from_block(self, x: np.ndarray, who: np.ndarray):
+        """:meth:`_leading_vehicle` from the ``observed_senders="lead"`` layout, whose block is
+        already the chosen vehicle's (the env applied the same rule): its ``lead_index``, its
+        (value, age, never), nothing where the row leads itself (``lead_self``)."""
+        col = self._msg
+        own = x[:, col + 3] > 0.5
+        lead = np.where(own, who, self.layout.lead_of(x))
+        value = np.where(own, 0.0, x[:, col] * self._msg_scale)
+        age = np.where(own, 0.0, x[:, col + 1] * AGE_SCALE)
+        never = (x[:, col + 2] > 0.5) & ~own
+        self._last_extra = None
+        if self._extra_scale is not None:
+            extra = x[:, self.layout.extra_slot(0, 1)] * self._extra_scale
+            self._last_extra = np.where(own, 0.0, extra)
         return lead, value, age, never
 
     def delta_s(self, obs: np.ndarray, agents: np.ndarray | None = None) -> np.ndarray:

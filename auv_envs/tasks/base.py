@@ -160,6 +160,7 @@ class BaseTask:
             options.fine_error_scale_m,
             message_fields,
             getattr(options, "observed_senders", "all"),
+            getattr(options, "leader_timeout_s", None) or 10.0,
         )
         self.action_map = ActionMap(
             self.sim.model, transmit_gate, learned_message, len(message_fields)

@@ -34,7 +34,9 @@ leader failure's start and its zeroed command (``_before_sim``), the transmit de
 channel's random draws and message quantisation (``AcousticChannel.kernel_inputs``: they come
 before the physics and do not depend on it), the ocean current's update (after, as in
 ``Simulator.step``), the weighted sum of the reward terms (the reference's ``stacked @
-weights``), the fine observation features when configured, and the infos dict of views into the
+weights``), the shared part of ``observed_senders="lead"`` (one more compiled call,
+``tasks.kernels.lead_observation``, on the channel's state after the step), the fine
+observation features when configured, and the infos dict of views into the
 kernel's output arrays. The arguments that stay the same from step to step (the simulator's,
 the channel's and the task's arrays, tables and settings) are built once and kept while every
 attribute they come from is the same object (a setting changed between steps takes effect at
@@ -509,7 +511,10 @@ class FusedStep:
         self._own_static = (p.table, p.lengths, p.ds, p.n_samples, p.kmax, lay.preview_m,
                             float(lay.leader_speed), lay._inv_own, lay._low_own,
                             lay._high_own)  # fmt: skip
-        self._has_shared = bool(lay.shared and V > 1)
+        #: ``observed_senders="lead"``: the shared part is written after the kernel (its
+        #: ``lead_observation``, called from here), the kernel's shared stage skipped
+        self._lead_block = bool(getattr(lay, "lead_block", False))
+        self._has_shared = bool(lay.shared and V > 1) and not self._lead_block
         self._lane_only = bool(lay.shared and V == 1)
         self._no_others, self._no_lane = np.zeros((V, 0), dtype=np.intp), np.zeros((V, 2))
         self._has_form = V > 1 and hasattr(task, "_pipes")
@@ -760,6 +765,8 @@ class FusedStep:
         task.coverage._pidx = sim.pipeline_index
         if self._lane_only:
             obs[..., lay.own_dim :] = lay._lane
+        if self._lead_block:  # the channel's arrays as the kernel left them (in place)
+            lay.write_lead(_age_reference_s(ch), ch.last_value, t_new, obs)
         obs = lay.add_fine(obs, sim, None, None)
         # rewards and infos (the layout of auv_envs.tasks.infos)
         rewards = stacked @ task.weights

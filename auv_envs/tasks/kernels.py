@@ -158,6 +158,45 @@ if HAVE_NUMBA:
                 col[start + 3 * K + 1] = lane[i, 1]
 
     @_jit
+    def lead_observation(last_rx, last_value, time_s, timeout_s, message_scale, age_scale,
+                         age_bound, index_scale, relative, lane, start, out):  # fmt: skip
+        """Shared part of ``observed_senders="lead"`` from column ``start``: the block (value,
+        age, never) of the vehicle each receiver coordinates with by the takeover rule (the
+        lowest-numbered vehicle below it not missing for ``timeout_s``, the leader's age
+        counted from the start; a follower never heard from counts as alive), then
+        ``lead_self``, ``lead_index``, the relative lane ``relative[i, lead]`` and the own lane;
+        a receiver that leads itself holds an empty block (0, the time since the start, 1)."""
+        E, V = out.shape[0], out.shape[1]
+        for e in range(E):
+            t = time_s[e]
+            for i in range(V):
+                lead = i
+                for k in range(i):
+                    rx = last_rx[e, k, i]
+                    never = rx == -np.inf
+                    ref = 0.0 if never else rx
+                    age = min(max((t - ref) / age_scale, 0.0), age_bound) * age_scale
+                    if age < timeout_s or (never and k > 0):
+                        lead = k
+                        break
+                col = out[e, i]
+                rx = last_rx[e, lead, i]
+                if lead == i or rx == -np.inf:  # nothing (since the start): its age is t
+                    col[start] = 0.0
+                    col[start + 1] = min(max(t / age_scale, 0.0), age_bound)
+                    col[start + 2] = 1.0
+                else:
+                    col[start] = min(max(last_value[e, lead, i] / message_scale, -1.0), 1.0)
+                    col[start + 1] = min(max((t - rx) / age_scale, 0.0), age_bound)
+                    col[start + 2] = 0.0
+                col[start + 3] = 1.0 if lead == i else 0.0
+                col[start + 4] = lead / index_scale
+                col[start + 5] = relative[i, lead, 0]
+                col[start + 6] = relative[i, lead, 1]
+                col[start + 7] = lane[i, 0]
+                col[start + 8] = lane[i, 1]
+
+    @_jit
     def formation(sigma1, pipe_idx, state, l0, d, alt, psi0, table, lengths, ds, nsamp, kmax,
                   delta, dist, slot, leader, skip):  # fmt: skip
         """Delta s, slot distance and slot position of every vehicle about its env's leading

@@ -131,6 +131,8 @@ from auv_envs.tasks import kernels as tk
 
 __all__ = [
     "LEADER_LANE_SCALE_M",
+    "LEAD_BLOCK",
+    "LEAD_INDEX_SCALE",
     "OBSERVED_SENDERS",
     "ObservationLayout",
     "PathSampler",
@@ -145,10 +147,18 @@ YAW_RATE_SCALE = 0.25
 CURV_SCALE = 1.0 / 16.0
 DEPTH_SCALE = 16.0
 FINE_COURSE_DISTANCE_M = 5.0  # psi_e_fine = tanh(psi_e / (f / this))
-#: whose message blocks the shared part holds: every other vehicle's, or the leader's only
-OBSERVED_SENDERS = ("all", "leader")
-#: the smallest lane scale (m) with ``observed_senders="leader"`` (a power of two)
+#: whose message blocks the shared part holds: every other vehicle's, the leader's only, or
+#: the one of the vehicle each receiver coordinates with (the takeover rule)
+OBSERVED_SENDERS = ("all", "leader", "lead")
+#: the smallest lane scale (m) with ``observed_senders="leader"`` or ``"lead"`` (a power of two)
 LEADER_LANE_SCALE_M = 32.0
+#: the smallest scale of ``lead_index`` with ``observed_senders="lead"`` (a power of two)
+LEAD_INDEX_SCALE = 8.0
+#: the shared part's components with ``observed_senders="lead"``, in order
+LEAD_BLOCK = ("msg_lead", "age_lead", "never_lead", "lead_self", "lead_index", "lead_d",
+              "lead_l0", "lane_d", "lane_l0")  # fmt: skip
+#: the bound of ``lead_d`` and ``lead_l0`` (differences of two lanes, each within +-1)
+LEAD_RELATIVE_BOUND = 2.0
 
 
 class PathSampler:
@@ -220,7 +230,10 @@ class ObservationLayout:
         message_fields: the fields of one message (:mod:`auv_envs.core.messages`); every
             field after the first adds ``msg_<k>_<field>`` per observed sender, after the lane.
         observed_senders: ``"all"``: one message block per other vehicle; ``"leader"``: the
-            leader's block only (a shared part of fixed size, see the module docstring).
+            leader's block only; ``"lead"``: the block of the vehicle the receiver coordinates
+            with (shared parts of fixed size, see the module docstring).
+        leader_timeout_s: the takeover rule's timeout (s) of ``observed_senders="lead"``: a
+            vehicle whose messages are missing for this long no longer leads.
     """
 
     def __init__(
@@ -233,6 +246,7 @@ class ObservationLayout:
         fine_error_scale_m: float | None = None,
         message_fields: tuple[str, ...] = ("s_1",),
         observed_senders: str = "all",
+        leader_timeout_s: float = 10.0,
     ):
         if observed_senders not in OBSERVED_SENDERS:
             raise ValueError(
@@ -246,10 +260,17 @@ class ObservationLayout:
         self.arc_scale_m = power_of_two_at_least(lengths.max())
         offs = np.abs(np.concatenate([sim.lateral_offsets, sim.along_track_offsets]))
         self.observed_senders = observed_senders
-        leader_only = observed_senders == "leader" and V > 1
+        leader_only = observed_senders in ("leader", "lead") and V > 1
+        #: the shared part holds the block of the vehicle each receiver coordinates with
+        self.lead_block = bool(shared) and observed_senders == "lead" and V > 1
+        if not (math.isfinite(leader_timeout_s) and leader_timeout_s > 0.0):
+            raise ValueError(f"leader_timeout_s must be > 0 s, got {leader_timeout_s!r}")
+        self.leader_timeout_s = float(leader_timeout_s)
         self.lane_scale_m = power_of_two_at_least(offs.max())
         if leader_only:
             self.lane_scale_m = max(self.lane_scale_m, LEADER_LANE_SCALE_M)
+        #: the scale of ``lead_index`` (a power of two > the largest vehicle index)
+        self.lead_index_scale = max(LEAD_INDEX_SCALE, power_of_two_at_least(V))
         self.preview_m = np.asarray(preview_m, dtype=float)
         self._paths = PathSampler(sim.bank)
         eb = 2.0 * lost_distance_m / ERR_SCALE
@@ -286,30 +307,42 @@ class ObservationLayout:
         self.learned_message = bool(learned_message)
         self.message_scale = 1.0 if learned_message else self.arc_scale_m
         # per receiver i, the sender of each message block: the other agents j != i in order,
-        # or the leader alone (its own row then reads the empty diagonal link: never received)
+        # or the leader alone (its own row then reads the empty diagonal link: never received);
+        # with "lead" the sender changes with what was received (others: the leader, unused)
         if leader_only:
             others = np.zeros((V, 1), dtype=np.intp)
         else:
             others = np.array([[j for j in range(V) if j != i] for i in range(V)], dtype=np.intp)
         self.others = others.reshape(V, -1)
-        #: message blocks of the shared part (V - 1, or 1 with ``observed_senders="leader"``)
+        #: message blocks of the shared part (V - 1, or 1 with ``"leader"`` and ``"lead"``)
         self.n_message_slots = self.others.shape[1] if shared else 0
         K = self.others.shape[1]
         self._snd = self.others  # (V, K) sender index
         self._rcv = np.repeat(np.arange(V)[:, None], K, axis=1)
         self.shared_start = len(names)
         if shared:
-            for k in range(K):
-                names += [f"msg_{k}", f"age_{k}", f"never_{k}"]
-                scales += [self.message_scale, AGE_SCALE, 1.0]
-                low += [-1.0, 0.0, 0.0]
-                high += [1.0, AGE_BOUND, 1.0]
+            lane = np.stack([sim.lateral_offsets, sim.along_track_offsets], -1)
+            self._lane = lane / self.lane_scale_m  # (V, 2)
+            if self.lead_block:
+                rb = LEAD_RELATIVE_BOUND
+                names += list(LEAD_BLOCK[:7])
+                scales += [self.message_scale, AGE_SCALE, 1.0, 1.0, self.lead_index_scale]
+                scales += [self.lane_scale_m] * 2
+                low += [-1.0, 0.0, 0.0, 0.0, 0.0, -rb, -rb]
+                high += [1.0, AGE_BOUND, 1.0, 1.0, 1.0, rb, rb]
+                # (V, V, 2): receiver i's lane relative to vehicle j's (d_i - d_j, l0_i - l0_j)
+                rel = (lane[:, None, :] - lane[None, :, :]) / self.lane_scale_m
+                self._relative = np.ascontiguousarray(np.clip(rel, -rb, rb))
+            else:
+                for k in range(K):
+                    names += [f"msg_{k}", f"age_{k}", f"never_{k}"]
+                    scales += [self.message_scale, AGE_SCALE, 1.0]
+                    low += [-1.0, 0.0, 0.0]
+                    high += [1.0, AGE_BOUND, 1.0]
             names += ["lane_d", "lane_l0"]
             scales += [self.lane_scale_m] * 2
             low += [-1.0, -1.0]
             high += [1.0, 1.0]
-            lane = np.stack([sim.lateral_offsets, sim.along_track_offsets], -1)
-            self._lane = lane / self.lane_scale_m  # (V, 2)
         #: the message's fields, and the first column of the extra fields' block
         self.message_fields = tuple(message_fields)
         self.extra_start = len(names)
@@ -317,7 +350,7 @@ class ObservationLayout:
         for k in range(K if extra else 0):
             for f in extra:
                 sc, bound = obs_scale(f, self.arc_scale_m)
-                names.append(f"msg_{k}_{f}")
+                names.append(f"msg_lead_{f}" if self.lead_block else f"msg_{k}_{f}")
                 scales.append(sc)
                 low.append(-bound)
                 high.append(bound)
@@ -353,6 +386,37 @@ class ObservationLayout:
             self._lane_c = np.ascontiguousarray(self._lane)
         self._low_own, self._high_own = self.low[: self.own_dim], self.high[: self.own_dim]
 
+    def lead_of(self, obs: np.ndarray) -> np.ndarray:
+        """The vehicle each row coordinates with, read from ``obs (..., dim)`` (any layout's
+        observation with ``observed_senders="lead"``: its ``lead_index``), as integers."""
+        if not self.lead_block:
+            raise ValueError(
+                f"lead_of: the observation holds no lead_index (observed_senders="
+                f"{self.observed_senders!r}; it needs 'lead' in a formation)"
+            )
+        col = self.shared_start + LEAD_BLOCK.index("lead_index")
+        return np.rint(obs[..., col] * self.lead_index_scale).astype(np.intp)
+
+    def takeover(self, reference_s: np.ndarray, time_s: np.ndarray) -> np.ndarray:
+        """``(E, V)`` the vehicle each receiver coordinates with by the takeover rule (the
+        module docstring's ``observed_senders="lead"``), from the channel's age references
+        ``(E, S, R)`` (s, ``-inf`` if never) and the time ``(E,)`` (s): the NumPy reference of
+        :func:`auv_envs.tasks.kernels.lead_observation`'s choice."""
+        E, V = reference_s.shape[0], self.n_agents
+        idx = np.arange(V)
+        lead = np.array(np.broadcast_to(idx, (E, V)))
+        found = np.zeros((E, V), dtype=bool)
+        for k in range(V - 1):
+            ref = reference_s[:, k, :]  # (E, V) from k to every receiver
+            never = ref == -np.inf
+            age = (time_s[:, None] - np.where(never, 0.0, ref)) / AGE_SCALE
+            age = np.clip(age, 0.0, AGE_BOUND) * AGE_SCALE  # the age as observed
+            alive = (age < self.leader_timeout_s) | (never & (k > 0))
+            take = ~found & (k < idx) & alive
+            lead[take] = k
+            found |= take
+        return lead
+
     def extra_slot(self, k: int, field: int) -> int:
         """Observation index of field ``field`` (>= 1) of message slot ``k``."""
         return self.extra_start + k * self._n_extra + field - 1
@@ -364,8 +428,15 @@ class ObservationLayout:
             return out
         ch = sim.channel
         sel = slice(None) if rows is None else rows
-        val = ch.last_fields[sel][:, self._snd, self._rcv, 1:]  # (E, V, K, M-1)
-        never = (_age_reference_s(ch)[sel][:, self._snd, self._rcv] == -np.inf)[..., None]
+        if self.lead_block:  # the sender of each row's block; none where it leads itself
+            lead = self.lead_of(out[..., : self._fine_start])
+            e, r = np.arange(lead.shape[0])[:, None], np.arange(self.n_agents)[None, :]
+            val = ch.last_fields[sel][e, lead, r, 1:][:, :, None, :]  # (E, V, 1, M-1)
+            never = (_age_reference_s(ch)[sel][e, lead, r] == -np.inf) | (lead == r)
+            never = never[..., None, None]
+        else:
+            val = ch.last_fields[sel][:, self._snd, self._rcv, 1:]  # (E, V, K, M-1)
+            never = (_age_reference_s(ch)[sel][:, self._snd, self._rcv] == -np.inf)[..., None]
         K = self.n_message_slots
         a, b = self.extra_start, self.extra_start + K * self._n_extra
         sc = self.scale[a:b].reshape(K, self._n_extra)
@@ -377,6 +448,11 @@ class ObservationLayout:
     def message_slot(self, receiver: int, sender: int) -> int:
         """Observation index of ``msg_k`` holding what ``receiver`` got from ``sender``."""
         hit = np.flatnonzero(self.others[receiver] == sender)
+        if self.lead_block:
+            raise ValueError(
+                "message_slot: with observed_senders='lead' the block's sender changes with "
+                "what was received (lead_index says whose it is: lead_of)"
+            )
         if not self.shared or hit.size == 0 or receiver == sender:
             raise ValueError(
                 f"the observation of vehicle {receiver} holds no message from vehicle {sender} "
@@ -408,18 +484,31 @@ class ObservationLayout:
         fine[..., 0], fine[..., 1], fine[..., 2] = o.s_e, o.y_e, o.psi_e
         np.tanh(fine / self._fine_div, out=fine)
         if self._gap:
-            g = self._lead_gap(sim, o, rows)
+            g = self._lead_gap(sim, o, rows, base)
             out[..., -2] = np.clip(g / ERR_SCALE, -1.0, 1.0)
             out[..., -1] = np.tanh(g / self.fine_error_scale_m)
         return out
 
-    def _lead_gap(self, sim: Simulator, o, rows=None) -> np.ndarray:
+    def _lead_gap(self, sim: Simulator, o, rows=None, base=None) -> np.ndarray:
         """``(E, V)`` the dead-reckoned gap to the leader's message (m, see the docstring), of
-        the envs ``rows`` (all when None)."""
+        the envs ``rows`` (all when None); with ``observed_senders="lead"`` to the message of
+        the vehicle each row coordinates with (its ``lead_index`` in ``base``)."""
         sel = slice(None) if rows is None else rows
         if self.learned_message:
             return np.zeros(o.sigma.shape)
         ch = sim.channel
+        if self.lead_block:
+            lead = self.lead_of(base)
+            e, r = np.arange(lead.shape[0])[:, None], np.arange(self.n_agents)[None, :]
+            ref = _age_reference_s(ch)[sel][e, lead, r]
+            never = (ref == -np.inf) | (lead == r)
+            age = sim.time_s[sel, None] - np.where(never, 0.0, ref)
+            extra = ch.last_fields[sel][e, lead, r, 1] if self._n_extra else None
+            s1 = predicted_s1(self.message_fields, ch.last_value[sel][e, lead, r], extra, age,
+                              self.leader_speed)  # fmt: skip
+            l0 = sim.along_track_offsets
+            g = s1 - (l0[None, :] - l0[lead]) - o.sigma
+            return np.where(never, 0.0, g)
         ref = _age_reference_s(ch)[sel, 0, :]  # (E, V) from the leader to every receiver
         never = ref == -np.inf
         age = sim.time_s[sel, None] - np.where(never, 0.0, ref)
@@ -494,6 +583,10 @@ class ObservationLayout:
                 ref, val = _age_reference_s(ch), ch.last_value
                 if rows is not None:
                     ref, val = ref[rows], val[rows]
+                if self.lead_block:
+                    self.write_lead(ref, val, t, out)
+                    self._add_extra(out, sim, rows)
+                    return out
                 tk.shared_observation(
                     ref, val, t, self._others_c, float(self.message_scale), AGE_SCALE,
                     AGE_BOUND, self._lane_c, self.own_dim, out,
@@ -501,12 +594,24 @@ class ObservationLayout:
                 self._add_extra(out, sim, rows)
         return out
 
+    def write_lead(self, reference_s, value, time_s, out: np.ndarray) -> None:
+        """The shared part of ``observed_senders="lead"`` into ``out (E, V, ...)`` (compiled:
+        :func:`auv_envs.tasks.kernels.lead_observation`) from the channel's age references and
+        last values ``(E, S, R)`` and the time ``(E,)`` (s)."""
+        tk.lead_observation(
+            reference_s, value, time_s, self.leader_timeout_s, float(self.message_scale),
+            AGE_SCALE, AGE_BOUND, self.lead_index_scale, self._relative, self._lane_c,
+            self.own_dim, out,
+        )  # fmt: skip
+
     def _shared(self, sim: Simulator) -> np.ndarray:
         ch = sim.channel
         E, V = sim.num_envs, sim.n_vehicles
         lane = np.broadcast_to(self._lane, (E, V, 2))
         if V == 1:
             return np.array(lane)
+        if self.lead_block:
+            return self._shared_lead(sim, lane)
         K = self.n_message_slots
         rx = _age_reference_s(ch)[:, self._snd, self._rcv]  # (E, V, K)
         never = rx == -np.inf
@@ -518,3 +623,25 @@ class ObservationLayout:
         blk[..., 1] = np.clip(age, 0.0, AGE_BOUND)
         blk[..., 2] = never
         return np.concatenate([blk.reshape(E, V, 3 * K), lane], axis=-1)
+
+    def _shared_lead(self, sim: Simulator, lane: np.ndarray) -> np.ndarray:
+        """The NumPy reference of :meth:`write_lead` (the shared part with ``"lead"``)."""
+        ch = sim.channel
+        ref, t = _age_reference_s(ch), sim.time_s
+        lead = self.takeover(ref, t)  # (E, V)
+        E, V = lead.shape
+        e, r = np.arange(E)[:, None], np.arange(V)[None, :]
+        rx = ref[e, lead, r]
+        own = lead == r
+        never = (rx == -np.inf) | own  # leading itself: an empty block
+        blk = np.empty((E, V, len(LEAD_BLOCK)))
+        val = ch.last_value[e, lead, r]
+        blk[..., 0] = np.where(never, 0.0, np.clip(val / self.message_scale, -1.0, 1.0))
+        age = (t[:, None] - np.where(never, 0.0, rx)) / AGE_SCALE
+        blk[..., 1] = np.clip(age, 0.0, AGE_BOUND)
+        blk[..., 2] = never
+        blk[..., 3] = own
+        blk[..., 4] = lead / self.lead_index_scale
+        blk[..., 5:7] = self._relative[r, lead]
+        blk[..., 7:9] = lane
+        return blk
