@@ -14,7 +14,8 @@ mirror image instead of two lane problems. Without it two seeds of three learned
 
 Reflected observation components (sign flipped): ``y_e``, ``sin_psi_e``, ``psi_e``, ``v``,
 ``r``, ``curvature`` and every ``curvature_ahead_*``, ``sin_psi`` (the heading psi -> -psi, so
-its cosine stays), ``lane_d``, ``y_e_fine``, ``psi_e_fine``; all others unchanged (their bounds
+its cosine stays), ``lane_d``, ``lead_d`` (``observed_senders="lead"``), ``y_e_fine``,
+``psi_e_fine``; all others unchanged (their bounds
 are symmetric, so a reflected observation is in the space). Reflected action components:
 ``yaw_rate_rad_s`` (kinematic), ``tau_v_N`` and ``tau_r_N_m`` (dynamic), ``delta_r_rad``
 (underactuated: the rudder's lift flips with it, as the hull's); the speed, surge
@@ -33,7 +34,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvWrapper
 __all__ = ["MIRRORED_ACTIONS", "MIRRORED_OBSERVATIONS", "LaneMirror", "LaneMirrorVecEnv"]
 
 MIRRORED_OBSERVATIONS = ("y_e", "sin_psi_e", "psi_e", "v", "r", "curvature", "sin_psi", "lane_d",
-                         "y_e_fine", "psi_e_fine")  # fmt: skip
+                         "lead_d", "y_e_fine", "psi_e_fine")  # fmt: skip
 MIRRORED_ACTIONS = ("yaw_rate_rad_s", "tau_v_N", "tau_r_N_m", "delta_r_rad")
 
 

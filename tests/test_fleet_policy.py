@@ -104,3 +104,39 @@ def test_default_layout_model_does_not_fit_another_fleet():
     env = formation_v0.parallel_env(n_followers=4, **policy_options_of("ppo_formation_residual"))
     with pytest.raises(ValueError, match="fleet size"):
         TrainedPolicy.load("ppo_formation_residual", env)
+
+
+LEAD_CONFIG = CONFIG_DIR / "ppo_formation_residual_mix_lead.yaml"
+LEAD_TINY = [
+    "--total-timesteps", "500", "--no-progress-bar",
+    "--set", "algo.hyperparameters.n_steps=16", "--set", "algo.hyperparameters.batch_size=64",
+    "--set", "algo.hyperparameters.n_epochs=1", "--set", "algo.policy_kwargs.net_arch=[8]",
+    "--set", "tensorboard=false", "--set", "checkpoint_every_steps=0",
+    "--set", "eval.episodes=1", "--set", "eval.every_steps=100000",
+    "--set", "eval.options={episode_length_s: 3.0}",
+]  # fmt: skip
+
+
+def test_lead_config_flies_any_fleet_through_a_leader_failure(tmp_path):
+    """The mix config with the coordinated vehicle's block (observed_senders: lead): trained a
+    few hundred steps, its model loads on fleets of 2, 4 and 6 followers (one observation
+    shape) and flies a leader failure, each follower the tuned law plus its correction."""
+    cfg = resolve_config(load_config(LEAD_CONFIG))
+    assert cfg["env"]["options"]["observed_senders"] == "lead"
+    out = tmp_path / "run"
+    assert train_sb3.main(["--config", str(LEAD_CONFIG), "--out", str(out), *LEAD_TINY]) == 0
+    assert policy_options_of(out)["observed_senders"] == "lead"
+    shapes = set()
+    for n in (2, 4, 6):
+        env = formation_v0.parallel_env(
+            n_followers=n, episode_length_s=4.0, leader_failure_time=0.5,
+            leader_timeout_s=1.0, **policy_options_of(out),
+        )  # fmt: skip
+        policy = TrainedPolicy.load(out, env)
+        shapes.add(policy.model.observation_space.shape)
+        obs, _ = env.reset(seed=2)
+        policy.reset(seed=2)
+        while env.agents:
+            obs, *_ = env.step(policy.act(obs))
+        assert env.task.leader[0] == 1  # follower 1 took the lead
+    assert len(shapes) == 1

@@ -85,6 +85,19 @@ CASES = [
             "channel": {"loss_model": "bernoulli", "loss_probability": 0.2},
         },
     ),  # fmt: skip
+    # the coordinated vehicle's block (observed_senders="lead", written after the kernel):
+    # followers that transmit at random, a leader failure, its takeover and the fine features
+    (
+        "formation",
+        {
+            "observed_senders": "lead",
+            "n_followers": 4,
+            "transmit_gate": True,
+            "leader_failure_time": 1.0,
+            "leader_timeout_s": 2.0,
+            "fine_error_scale_m": 0.5,
+        },
+    ),  # fmt: skip
     # the modem presets' airtime mode (one transmitter, half duplex, collisions, SNR loss),
     # with every vehicle transmitting (gates), TDMA slots and timestamps
     ("formation", {"channel": "micromodem", "max_cycles": 120}),
@@ -231,6 +244,7 @@ NUMPY_CASES = [
     },  # fmt: skip
     {"channel": "micromodem", "transmit_gate": True},
     {"channel": "nanomodem", "transmit_gate": True},
+    {"observed_senders": "lead", "leader_failure_time": 1.0, "leader_timeout_s": 2.0},
     {
         "channel": {
             "preset": "nanomodem",
@@ -269,8 +283,9 @@ def test_fused_step_equals_numpy_backend(kw) -> None:
         {"leader_failure_time": 1.0, "leader_timeout_s": 2.0},
         {"channel": "nanomodem", "transmit_gate": True},
         {"leader_failure_time": [0.3, 2.0], "leader_timeout_s": 2.0},
+        {"observed_senders": "lead", "leader_failure_time": 1.0, "leader_timeout_s": 2.0},
     ],
-    ids=["default", "failure", "airtime", "failure-range"],
+    ids=["default", "failure", "airtime", "failure-range", "lead"],
 )
 def test_fused_step_threaded_equals_serial(monkeypatch, kw) -> None:
     """Above the batch threshold the fused step runs its stages' prange twins: the same."""

@@ -44,7 +44,10 @@ Per agent ``Box(low, high, (29,), float64)`` at the defaults (:mod:`auv_envs.tas
 
 The other agents k are listed in ``possible_agents`` order, skipping the observer. With
 ``observed_senders="leader"`` the shared part holds the leader's block only (msg, age, never),
-then the lane: ``(26,)`` at the defaults, the same for any number of followers.
+then the lane: ``(26,)`` at the defaults, the same for any number of followers; with
+``observed_senders="lead"`` the block of the vehicle the agent coordinates with by the takeover
+rule, its index, the lane relative to it, a flag for leading itself, then the lane: ``(30,)``
+for any number of followers (:mod:`auv_envs.tasks.observations`).
 
 ## Rewards
 

@@ -24,7 +24,9 @@ follower, the latest received value / arc_scale_m, its age / 4 s and a never-rec
 the agent's lane (d, l0) / lane_scale_m (:mod:`auv_envs.tasks.observations`). The shared part
 grows by three components per follower; with ``observed_senders="leader"`` it holds the
 leader's block and the lane only (``(26,)`` for any fleet size), so that one follower policy
-flies fleets of any size.
+flies fleets of any size; with ``observed_senders="lead"`` the block of the vehicle the follower
+coordinates with by the takeover rule (after a leader failure, the follower that took the
+lead), its index, the lane relative to it and a flag for leading itself (``(30,)``).
 
 ## Rewards
 

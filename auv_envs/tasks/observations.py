@@ -60,7 +60,8 @@ name                physical quantity (SI)                 scale           bound
 ==================  =====================================  ==============  ========  =====
 
 The observation then has ``K (M - 1)`` more components (``M`` values per message, ``K``
-observed senders: ``V - 1``, or 1 with ``observed_senders="leader"``): 31 instead of 29 for the
+observed senders: ``V - 1``, or 1 with ``observed_senders="leader"`` or ``"lead"``, where the
+further values are named ``msg_lead_<field>``): 31 instead of 29 for the
 paper's triangle with the rate; 33 with a learned message of 3 values.
 ``"arc_length_timestamp"`` adds none: its send time makes ``age_<j>`` the true age.
 
@@ -73,6 +74,39 @@ least :data:`LEADER_LANE_SCALE_M` (32 m, the outer lanes of six followers at the
 spacing are at +-21 m), so that ``lane_d`` and ``lane_l0`` mean the same in a fleet of 2, 4 or
 6 followers. The followers hear nothing from one another: after a leader failure none can
 coordinate with the follower that takes the lead, and each then keeps its own slot pace.
+
+With ``observed_senders="lead"`` the shared part holds the block of the vehicle ``L`` that the
+agent coordinates with, chosen by the takeover rule from what *this* agent has received (the
+rule of the analytic followers, :mod:`auv_envs.control.analytic`): ``L`` is the lowest-numbered
+vehicle ``k`` below the agent whose observed age ``age_k`` (as in the default layout, clipped at
+64 s; the time since the start if never heard) is below ``leader_timeout_s``, a follower never
+heard from counting as alive (it transmits only once it leads); when no such vehicle exists,
+the agent leads itself (``L`` = itself; always for the leader). Nine components whatever the
+fleet's size (the lane scale at least :data:`LEADER_LANE_SCALE_M`, as with ``"leader"``):
+
+==================  ============================================  ==========  ========  =====
+name                value                                         scale       bound     exact
+==================  ============================================  ==========  ========  =====
+``msg_lead``        the latest value received from ``L``          as msg_j    +-1       yes
+``age_lead``        its age (s), as ``age_j``                      4 s         [0, 16]
+``never_lead``      1 if nothing was received from ``L``          1           [0, 1]    yes
+``lead_self``       1 if the agent leads itself (``L`` = itself)  1           [0, 1]    yes
+``lead_index``      ``L``                                         8 (*)       [0, 1]    yes
+``lead_d``          ``d - d_L``: the own lane beside L's (m)      lane scale  +-2       yes
+``lead_l0``         ``l0 - l0_L``: the own lane behind L's (m)    lane scale  +-2       yes
+``lane_d``          the own lateral offset d (m)                  lane scale  +-1       yes
+``lane_l0``         the own along-track offset l0 (m)             lane scale  +-1       yes
+==================  ============================================  ==========  ========  =====
+
+(*) :data:`LEAD_INDEX_SCALE`, or the smallest power of two >= the number of vehicles above 8.
+An agent that leads itself holds an empty block (``msg_lead`` 0, ``age_lead`` the time since
+the start, ``never_lead`` 1, ``lead_d`` = ``lead_l0`` = 0); a message's further values are
+those received from ``L`` (0 when it leads itself). ``Delta s = g_n(sigma_L - (l0 - l0_L)) -
+s`` with ``sigma_L`` the received value dead-reckoned over its age: before a leader failure
+``L`` is the leader and the block is ``"leader"``'s; after it (once the leader has been missing
+for ``leader_timeout_s``) follower 1 leads itself and every other follower holds follower 1's
+block, so that one follower policy flies fleets of any size through a leader failure.
+:meth:`ObservationLayout.lead_of` reads ``L`` back from an observation.
 
 Fine error features (only with the option ``fine_error_scale_m=f``), appended last, after the
 shared part, so that every other index is unchanged:
@@ -97,7 +131,9 @@ with ``g = sigma_1,rx + v_1^d age - l0 - sigma``: the leader's generalised along
 last received from the leader (vehicle 0), dead-reckoned over the age of the message as the
 followers' controller does (with the received rate or next stop where the message carries
 them: :func:`auv_envs.core.messages.predicted_s1`), minus the agent's own along-track offset
-and own generalised along-path length. ``Delta s = g (1 - d c_c)`` to first order: the
+and own generalised along-path length. With ``observed_senders="lead"`` the message is the one
+of the vehicle ``L`` the agent coordinates with, ``g = sigma_L,rx + v_1^d age - (l0 - l0_L) -
+sigma``, and 0 when the agent leads itself. ``Delta s = g (1 - d c_c)`` to first order: the
 follower's coordination error as it can know it, resolved to the centimetre (``msg_0 / L``
 resolves 1e-4 of L = 512 m). 0 for the leader itself, before the first reception, and in
 ``"learned"`` message mode.

@@ -65,7 +65,9 @@ follows the mode and the size, and ``"arc_length_timestamp"`` turns the channel'
 ``timestamped`` on); ``observed_senders`` (``"all"``, the default: the shared observation
 holds one message block per other vehicle, so its size grows with the fleet; ``"leader"``: the
 leader's block only, the same size for any fleet, for one follower policy flying fleets of any
-size; :mod:`auv_envs.tasks.observations`);
+size; ``"lead"``: the block of the vehicle each follower coordinates with by the takeover rule,
+with its index, the relative lane and a flag for leading itself, also of fixed size;
+:mod:`auv_envs.tasks.observations`);
 ``transmit_gate`` (bool); ``follower_transmit`` (bool, default True in ``formation_v0`` and
 ``FormationFollower-v0``, False in the training configs' follower env kinds: with False every
 follower's gate component is ignored, so a follower sends nothing unless it has taken the lead
@@ -498,8 +500,10 @@ class FormationOptions(_TaskOptions):
             follower env kinds (``formation_follower``, ``formation_shared``,
             ``formation_residual``) default to ``False`` (``baselines.env_options``).
         observed_senders: whose message blocks the shared observation holds: ``"all"``
-            (default) every other vehicle's, ``"leader"`` the leader's only (an observation
-            whose size does not depend on the fleet's; :mod:`auv_envs.tasks.observations`).
+            (default) every other vehicle's, ``"leader"`` the leader's only, ``"lead"`` the one
+            of the vehicle each follower coordinates with by the takeover rule (both: an
+            observation whose size does not depend on the fleet's;
+            :mod:`auv_envs.tasks.observations`).
         broadcast_period_s: ``None``: an agent may transmit every step; a multiple of ``dt_s``:
             only at the steps where ``t`` is a multiple of it (``1.0``: the 1 Hz broadcast).
             Requests at other steps are not sent (and cost nothing).
