@@ -88,7 +88,7 @@ fleet's size (the lane scale at least :data:`LEADER_LANE_SCALE_M`, as with ``"le
 name                value                                         scale       bound     exact
 ==================  ============================================  ==========  ========  =====
 ``msg_lead``        the latest value received from ``L``          as msg_j    +-1       yes
-``age_lead``        its age (s), as ``age_j``                      4 s         [0, 16]
+``age_lead``        its age (s), as ``age_j``                     4 s         [0, 16]
 ``never_lead``      1 if nothing was received from ``L``          1           [0, 1]    yes
 ``lead_self``       1 if the agent leads itself (``L`` = itself)  1           [0, 1]    yes
 ``lead_index``      ``L``                                         8 (*)       [0, 1]    yes
