@@ -23,9 +23,10 @@ ppo_formation_residual:
     failed_frac: 0.0
 ppo_formation_shared:
   withdrawn:
-    reason: it failed benchmark episodes (4 % of the training split's, 23 % of the held-out
-      split's, 16 episodes per randomised scenario; collisions and lost vehicles in cross
-      currents, after a leader failure, at inspection stops and from random starts)
+    reason: it failed benchmark episodes (4 % of the training split's, 23 % of the
+      held-out split's, 16 episodes per randomised scenario; collisions and lost vehicles
+      in cross currents, after a leader failure, at inspection stops and from random
+      starts)
     replaced_by: ppo_formation_residual
 ppo_leader_gate:
   description: PPO transmit gate of the leader under a 32 bit/s budget at a price
@@ -116,5 +117,23 @@ ppo_pipeline_residual:
     bits_per_s: null
     fleet_bits_per_s: null
     mean_return: -401.75232574194104
+    lost_frac: 0.0
+    failed_frac: 0.0
+ppo_pipeline_residual_tuned:
+  description: PPO residual on the tuned current-aware analytic law, one AUV, kinematic
+    model (seed 2)
+  kind: pipeline_residual
+  algo: PPO
+  seed: 2
+  timesteps: 100000
+  model: best
+  test_episodes: 4
+  test:
+    mean_abs_y_e_m: 0.3238510865198914
+    steady_abs_y_e_m: 0.00889732906568389
+    mean_abs_delta_s_m: null
+    bits_per_s: null
+    fleet_bits_per_s: null
+    mean_return: 742.2662128391819
     lost_frac: 0.0
     failed_frac: 0.0
