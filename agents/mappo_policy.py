@@ -11,7 +11,11 @@ Roles (the layout :class:`FleetLayout` of a formation task, ``V`` agents, leader
   ``follower_transmit=False`` (the default of ``train.train_mappo``) the followers' gate and
   message components are not learned: they are sent as ``-1`` and ``0`` and the env ignores
   them anyway; with ``follower_transmit=True`` the follower actor drives its gate and message
-  too.
+  too. With ``env.follower_mode: residual`` (the run's config) the follower actor's output is a
+  bounded **correction** to the analytic law's action from the same observation
+  (:mod:`agents.residual`: ``clip(a_analytic + scale * a_learned, -1, 1)``, the settings
+  ``env.residual`` as an SB3 residual kind's ``env.options.residual``); ``direct`` (the
+  default): the actor's output is the action.
 
 Both actors are TorchRL ``ProbabilisticActor``\\ s over a ``MultiAgentMLP`` (decentralised: each
 agent sees only its own observation) with a ``TanhNormal`` in ``[-1, 1]``; acting here is
@@ -43,9 +47,13 @@ from agents.learned_common import formation_env_mode
 from auv_envs.yaml_io import safe_load
 
 __all__ = [
+    "FOLLOWER_MODES",
     "FleetLayout",
     "MAPPOPolicy",
     "build_actor",
+    "compose_followers",
+    "follower_residual",
+    "zero_output_layer",
     "is_mappo_run",
     "resolve_mappo_run",
 ]
@@ -54,6 +62,9 @@ GROUPS = ("leader", "follower")
 LAST_FILE = "policy.pt"
 BEST_FILE = "best_policy.pt"
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU"}
+#: what the follower actor's output is: the action (``direct``) or a correction to the
+#: analytic law's (``residual``, :mod:`agents.residual`)
+FOLLOWER_MODES = ("direct", "residual")
 
 
 @dataclass(frozen=True)
@@ -112,6 +123,59 @@ class FleetLayout:
         if self.follower_dim == self.n_motion:
             out[:, 1:, self.n_motion] = -1.0  # the gate (masked by the env in any case)
         return out
+
+
+def follower_residual(env, config: dict[str, Any]):
+    """The analytic part of the followers of ``env`` (a formation env or task) for a run's
+    ``config``: an :class:`agents.residual.ResidualAnalytic` of agents ``1 ... V-1`` with the
+    spec ``env.residual`` when ``env.follower_mode`` is ``residual``; None for ``direct``."""
+    env_cfg = config.get("env") or {}
+    mode = env_cfg.get("follower_mode", "direct")
+    if mode not in FOLLOWER_MODES:
+        raise ValueError(f"env.follower_mode must be one of {list(FOLLOWER_MODES)}, got {mode!r}")
+    if mode == "direct":
+        return None
+    from agents.residual import ResidualAnalytic, ResidualSpec, _inner_task
+
+    n_agents = int(_inner_task(env).n_agents)
+    spec = ResidualSpec.from_mapping(env_cfg.get("residual"))
+    return ResidualAnalytic(env, np.arange(1, n_agents), spec)
+
+
+def compose_followers(residual, obs: np.ndarray, learned: np.ndarray) -> np.ndarray:
+    """The followers' action components ``(E, V-1, follower_dim)`` for the fleet's observations
+    ``obs (E, V, obs_dim)`` and the follower actor's outputs ``learned (E, V-1, follower_dim)``:
+    ``learned`` itself without a ``residual`` part (``direct``), else
+    :func:`agents.residual.compose` of the analytic law's first ``follower_dim`` components
+    and ``learned``."""
+    if residual is None:
+        return learned
+    from agents.residual import compose
+
+    analytic = residual.act(np.asarray(obs, dtype=np.float64)[:, 1:])
+    return compose(analytic[..., : learned.shape[-1]], learned, residual.spec.scale)
+
+
+def zero_output_layer(actor, action: np.ndarray | None = None) -> None:
+    """Zero the last linear layer (weights and biases) of a :func:`build_actor` actor: its
+    Gaussian's scale is the ``init_scale`` for every observation and its location 0, so a
+    residual follower's deterministic correction starts at exactly 0; with ``action``
+    (``(group_dim,)`` in ``(-1, 1)``) the location biases are ``atanh(action)`` instead: the
+    deterministic output is ``action`` for every observation (a leader's gate that starts
+    by transmitting at every step: ``action[0] > 0``)."""
+    import torch
+
+    mlp = actor.module[0].module[0]  # ProbabilisticActor > TensorDictModule > Sequential
+    layers = {}
+    for name, p in mlp.named_parameters():  # "params.<layer>.weight" / ".bias"
+        layers.setdefault(int(name.rsplit(".", 2)[-2]), []).append(p)
+    with torch.no_grad():
+        weight, bias = layers[max(layers)]
+        weight.zero_()
+        bias.zero_()
+        if action is not None:
+            loc = torch.atanh(torch.as_tensor(np.asarray(action, dtype=np.float32)))
+            bias[..., : loc.shape[-1]] = loc  # NormalParamExtractor: location first, then scale
 
 
 def _activation(name: str):
@@ -220,6 +284,8 @@ class MAPPOPolicy:
         self.layout = layout
         variant = (config.get("env") or {}).get("leader_variant", "paper")
         self._analytic = AnalyticPolicy(env, variant=variant)
+        #: the followers' analytic part (``env.follower_mode: residual``; None: ``direct``)
+        self.residual = follower_residual(env, config)
         self.seed: int | None = None
 
     @classmethod
@@ -265,14 +331,17 @@ class MAPPOPolicy:
         return out
 
     def reset(self, seed: int | None = None) -> None:
-        """Start a new episode (the actors are stateless; the analytic leader's state is
-        cleared)."""
+        """Start a new episode (the actors are stateless; the analytic laws' states, the
+        leader's and a residual follower part's, are cleared)."""
         self.seed = seed
         self._analytic.reset(seed)
+        if self.residual is not None:
+            self.residual.reset()
 
     def learned(self, obs: np.ndarray) -> dict[str, np.ndarray]:
         """The actors' deterministic outputs for ``obs (E, V, obs_dim)``: ``{"leader":
-        (E, 1, leader_dim), "follower": (E, V-1, follower_dim)}``, float64 in ``[-1, 1]``."""
+        (E, 1, leader_dim), "follower": (E, V-1, follower_dim)}``, float64 in ``[-1, 1]`` (a
+        residual follower's: its corrections, before :func:`compose_followers`)."""
         import torch
         from tensordict import TensorDict
         from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -294,7 +363,8 @@ class MAPPOPolicy:
         if obs.ndim != 3 or obs.shape[1] != V:
             raise ValueError(f"observations must be (num_envs, {V}, obs_dim), got {obs.shape}")
         out = self.learned(obs)
-        return self.layout.assemble(motion, out["leader"], out["follower"])
+        follower = compose_followers(self.residual, obs, out["follower"])
+        return self.layout.assemble(motion, out["leader"], follower)
 
     def act(self, observations):
         """Actions for ``observations`` (dict or batch, see the module docstring)."""

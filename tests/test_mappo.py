@@ -162,7 +162,7 @@ def test_one_iteration_writes_the_layout(run):
     assert int(rows[0]["env_steps"]) == 32 and float(rows[0]["follower_loss_critic"]) >= 0
     ev = json.loads((out / "eval.json").read_text())
     assert set(ev["policies"]) == {"trained", "trained_best", "analytic_paper",
-                                   "analytic_feedforward"}  # fmt: skip
+                                   "analytic_feedforward", "analytic_tuned"}  # fmt: skip
     assert ev["training"]["steps_per_s"] > 0 and ev["training"]["wall_time_s"] > 0
     assert ev["test_seeds"] == [50_000, 50_001] and ev["validation_seeds"] == [10_000, 10_001]
     # one PPO update changed the actors: against the same seed's initial weights
@@ -307,3 +307,167 @@ def test_init_scale_sets_the_initial_action_noise(run):
         policy.actors["follower"](td)["follower", "scale"],
     )
     assert torch.equal(a, b)
+
+
+# ---------------------------------------------------------------------- residual followers
+TUNED_RESIDUAL = {
+    "scale": 0.2,
+    "variant": "feedforward",
+    "k_v": 2.483464698967558,
+    "path_gains": {"k2": 2.0208361691871937, "theta_a": 0.753530571362504,
+                   "k_delta": 0.7017291622933489, "k3": 0.8480543876633871},
+}  # fmt: skip
+
+
+def residual_config(**changes):
+    env = {"options": dict(TINY_OPTIONS), "follower_mode": "residual",
+           "residual": dict(TUNED_RESIDUAL)}  # fmt: skip
+    return tiny_config(env=env, **changes)
+
+
+def test_shipped_residual_config_resolves():
+    cfg = tm.load_config(tm.CONFIG_DIR / "mappo_formation_residual.yaml")
+    assert cfg["env"]["follower_mode"] == "residual"
+    assert cfg["env"]["residual"]["path_gains"]["k2"] == pytest.approx(2.0208361691871937)
+    assert cfg["max_wall_time_s"] == 600.0
+    assert tm.resolve_config(tiny_config())["env"]["follower_mode"] == "direct"
+
+
+@pytest.mark.parametrize(
+    ("env", "words"),
+    [
+        ({"follower_mode": "mixed"}, ["env.follower_mode", "residual"]),
+        ({"residual": {"scale": 0.2}}, ["env.residual", "follower_mode: residual"]),
+        ({"follower_mode": "residual", "residual": {"scale": 3}}, ["env.residual.scale", "(0, 2"]),
+        ({"follower_mode": "residual", "residual": {"gain": 1}}, ["env.residual", "'gain'"]),
+        ({"model": {"leader_gate_init": 1.0}}, ["algo.model.leader_gate_init", "(-1, 1)"]),
+    ],
+)
+def test_bad_residual_config_names_the_key(env, words):
+    model = env.pop("model", {})
+    raw = tiny_config(env={"options": dict(TINY_OPTIONS), **env})
+    raw["algo"]["model"].update(model)
+    with pytest.raises(ValueError) as e:
+        tm.resolve_config(raw)
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+
+
+def test_max_wall_time_stops_after_the_iteration(tmp_path):
+    pytest.importorskip("torchrl")
+    with pytest.raises(ValueError, match="max_wall_time_s"):
+        tm.resolve_config(tiny_config(max_wall_time_s=0))
+    cfg = tm.resolve_config(tiny_config(total_steps=32 * 500, max_wall_time_s=1.0,
+                                        eval={"episodes": 0}))  # fmt: skip
+    result = tm.train(cfg, tmp_path / "run", log=lambda s: None)
+    assert result["planned_iterations"] == 500 and result["iterations"] < 500
+    walls = [float(r["wall_time_s"]) for r in csv.DictReader((tmp_path / "run" /
+                                                              "progress.csv").open())]  # fmt: skip
+    assert len(walls) == result["iterations"]
+    assert walls[-1] >= 1.0 and all(w < 1.0 for w in walls[:-1])  # the first past 1 s is last
+
+
+@pytest.fixture(scope="module")
+def residual_run(tmp_path_factory):
+    pytest.importorskip("torchrl")
+    out = tmp_path_factory.mktemp("mappo_res") / "run"
+    cfg = tm.resolve_config(residual_config())
+    result = tm.train(cfg, out, log=lambda s: None)
+    return out, cfg, result
+
+
+def _fresh_residual_fleet(task):
+    import torch
+
+    from agents.mappo_policy import FleetLayout, MAPPOPolicy
+
+    raw = residual_config()
+    raw["algo"]["model"]["leader_gate_init"] = 0.5
+    cfg = tm.resolve_config(raw)
+    torch.manual_seed(0)
+    actors, _ = tm.build_losses(cfg, FleetLayout.of(task, False))
+    return MAPPOPolicy(actors, task, cfg)
+
+
+def test_zero_initialised_residual_fleet_flies_the_tuned_law():
+    pytest.importorskip("torchrl")
+    from agents import AnalyticPolicy
+    from baselines.env_factory import make_eval_task
+    from baselines.tune import make_tuned_policy
+
+    task = make_eval_task("formation", 2, TINY_OPTIONS)
+    policy = _fresh_residual_fleet(task)
+    tuned, paper = make_tuned_policy("analytic", task), AnalyticPolicy(task, variant="paper")
+    obs, _ = task.reset(seeds=np.array([4, 5]))
+    policy.reset(seed=4)
+    differs = False
+    for _ in range(20):
+        acts = policy.act(obs)
+        # the followers' motion: the tuned law's on the fleet's own observations, same floats
+        np.testing.assert_array_equal(acts[:, 1:, :2], tuned.act(obs)[:, 1:, :2])
+        np.testing.assert_array_equal(acts[:, 0, :2], paper.act(obs)[:, 0, :2])  # the leader
+        assert (acts[:, 1:, 2] == -1.0).all()  # the followers' gates: masked
+        np.testing.assert_allclose(acts[:, 0, 2], 0.5, atol=1e-6)  # the leader's: transmit
+        differs |= not np.array_equal(acts[:, 1:, :2], paper.act(obs)[:, 1:, :2])
+        obs, *_ = task.step(acts)
+    assert differs  # the tuned gains are not the paper's: the comparison can fail
+
+
+def test_residual_rollout_flies_the_composed_action():
+    pytest.importorskip("torchrl")
+    from agents import AnalyticPolicy
+    from agents.mappo_policy import FleetLayout, follower_residual
+    from agents.residual import compose
+    from baselines.tune import make_tuned_policy
+    from train.mappo_rollout import FleetCollector
+
+    cfg = tm.resolve_config(residual_config())
+    venv = formation_v0.vector_env(2, obs_dtype="float32", **cfg["env"]["options"])
+    layout = FleetLayout.of(venv, False)
+    actors, _ = tm.build_losses(cfg, layout)
+    col = FleetCollector(venv, actors, layout, reward_scale=1.0, leader_reward="own", seed=1,
+                         residual=follower_residual(venv, cfg))  # fmt: skip
+    data = col.steps(1)
+    learned = data["follower", "action"][:, 0].numpy().astype(np.float64)
+    assert np.abs(learned).max() > 1e-3  # sampled corrections: the composition is exercised
+    ref = formation_v0.vector_env(2, obs_dtype="float32", **cfg["env"]["options"])
+    obs = ref.reset(seed=1)[0].astype(np.float64)
+    tuned = make_tuned_policy("analytic", ref).act(obs)[:, 1:, :2]
+    lead = AnalyticPolicy(ref).act(obs)[:, 0, :2]
+    leader = data["leader", "action"][:, 0].numpy().astype(np.float64)
+    acts = layout.assemble(lead, leader, compose(tuned, learned, 0.2))
+    _, rew, *_ = ref.step(acts)
+    np.testing.assert_allclose(data["next", "follower", "reward"][:, 0, :, 0].numpy(),
+                               rew[:, 1:], rtol=1e-6)  # fmt: skip
+
+
+def test_residual_run_trains_and_loads_by_dir(residual_run):
+    import torch
+
+    from agents.mappo_policy import MAPPOPolicy
+    from baselines.benchmark import policy_specs
+    from baselines.env_factory import make_eval_task
+
+    out, cfg, _ = residual_run
+    saved = yaml.safe_load((out / "config.yaml").read_text())
+    saved.pop("layout")
+    assert saved == cfg and saved["env"]["follower_mode"] == "residual"
+    state = torch.load(out / "policy.pt", weights_only=True)["follower"]
+    last = [v for k, v in state.items() if k.endswith("weight")][-1]
+    assert last.abs().max() > 0  # one PPO update moved the zero-initialised output layer
+    ev = json.loads((out / "eval.json").read_text())
+    assert {"trained", "trained_best", "analytic_tuned"} <= set(ev["policies"])
+    task = make_eval_task("formation", 2, cfg["env"]["options"])
+    policy = MAPPOPolicy.load(out, task, which="last")
+    assert policy.residual is not None and policy.residual.spec.scale == 0.2
+    again = tm._metrics(task, policy, ev["test_seeds"])
+    assert again["mean_abs_delta_s_m"] == ev["policies"]["trained"]["mean_abs_delta_s_m"]
+    assert again["mean_return"] == pytest.approx(ev["policies"]["trained"]["mean_return"])
+    # the benchmark's path (--runs DIR) flies the same fleet
+    (spec,) = policy_specs({"variants": [], "runs": [str(out)], "baselines": False,
+                            "tuned": False, "device": "cpu"})  # fmt: skip
+    bench = spec.make(task)
+    obs, _ = task.reset(seeds=np.array([7, 8]))
+    bench.reset(seed=7)
+    policy.reset(seed=7)
+    np.testing.assert_array_equal(bench.act(obs), policy.act(obs))

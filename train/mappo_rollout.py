@@ -19,7 +19,10 @@
 
 This is the thin adapter between the simulator and TorchRL's losses: no ``EnvBase``, no
 per-scenario Python loop (measured: docs/torchrl.md). The leader's motion is
-:class:`agents.AnalyticPolicy`'s (reset per scenario at its auto-reset).
+:class:`agents.AnalyticPolicy`'s (reset per scenario at its auto-reset). With a ``residual``
+part (:func:`agents.mappo_policy.follower_residual`) the follower actor's sampled action is the
+correction (what its log-probability is of) and the env flies
+:func:`agents.mappo_policy.compose_followers` of it, as :class:`agents.MAPPOPolicy` does.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.mappo_policy import GROUPS, FleetLayout
+from agents.mappo_policy import GROUPS, FleetLayout, compose_followers
 
 __all__ = ["FleetCollector", "LEADER_REWARDS"]
 
@@ -52,6 +55,7 @@ class FleetCollector:
         reward_scale: float = 1.0,
         leader_reward: str = "fleet",
         seed: int = 0,
+        residual=None,
     ):
         from agents.analytic_policy import AnalyticPolicy
 
@@ -63,8 +67,11 @@ class FleetCollector:
         self.reward_scale = float(reward_scale)
         self.leader_reward = leader_reward
         self.analytic = AnalyticPolicy(venv, variant=leader_variant)
+        self.residual = residual
         self.obs, _ = venv.reset(seed=seed)
         self.analytic.reset(seed)
+        if residual is not None:
+            residual.reset()
         N = venv.num_envs
         self._ret = np.zeros(N)
         self._len = np.zeros(N, dtype=np.int64)
@@ -111,14 +118,16 @@ class FleetCollector:
                 for g in GROUPS:
                     self.actors[g](td)
             t0 = time.perf_counter()
-            motion = self.analytic.act(np.asarray(self.obs, dtype=np.float64))[:, 0, : L.n_motion]
-            acts = L.assemble(
-                motion, td["leader", "action"].numpy(), td["follower", "action"].numpy()
-            )
+            obs64 = np.asarray(self.obs, dtype=np.float64)
+            motion = self.analytic.act(obs64)[:, 0, : L.n_motion]
+            follower = compose_followers(self.residual, obs64, td["follower", "action"].numpy())
+            acts = L.assemble(motion, td["leader", "action"].numpy(), follower)
             obs, rew, term, trunc, infos = self.venv.step(acts)
             done = term[:, 0] | trunc[:, 0]
             if done.any():
                 self.analytic.reset(envs=done)
+                if self.residual is not None:
+                    self.residual.reset(envs=done)
             self.env_time_s += time.perf_counter() - t0
             nxt = self._groups(infos["final_obs"])
             scaled = rew * self.reward_scale

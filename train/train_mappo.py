@@ -13,7 +13,15 @@ adapter :class:`train.mappo_rollout.FleetCollector`. Two groups (:mod:`agents.ma
 * ``leader``: the leader's transmit gate (and message with ``message_mode: learned``) from its
   own observation; its motion flies the analytic law (``env.leader_variant``);
 * ``follower``: one actor shared by the followers (their motion; their transmit gates are
-  masked, ``follower_transmit: false`` unless the config says otherwise).
+  masked, ``follower_transmit: false`` unless the config says otherwise). With
+  ``env.follower_mode: residual`` its output is a bounded correction to the analytic law's
+  action from the same observation (:mod:`agents.residual`, settings ``env.residual`` as an SB3
+  residual kind's ``env.options.residual``: ``scale``, ``variant``, ``path_variant``,
+  ``path_gains``, ``k_v``), and its output layer starts at zero: the first deterministic
+  actions are the analytic law's (``algo.model.init_scale`` is the correction's initial noise).
+  ``algo.model.leader_gate_init: G`` (in ``(-1, 1)``; null: the default initialisation) zeroes
+  the leader actor's output layer too, its gate's location at ``atanh(G)``: with ``G > 0`` the
+  leader starts by transmitting at every step, as the analytic law.
 
 Each group has a centralised critic (``MultiAgentMLP`` over the concatenated observations of
 the fleet, one head per agent). Rewards: the env's per-agent rewards times ``env.reward_scale``;
@@ -25,17 +33,21 @@ Config (``train/configs/mappo_formation.yaml``)::
 
     trainer: mappo
     env: {leader_variant: paper | feedforward, leader_reward: fleet | own,
-          reward_scale: 0.01, options: {...formation_v0 options...}}
+          reward_scale: 0.01, follower_mode: direct | residual,
+          residual: {scale: 0.2, variant: feedforward, path_variant: paper,
+                     path_gains: {...}, k_v: ...},   # follower_mode residual only
+          options: {...formation_v0 options...}}
     algo: {name: MAPPO,
            hyperparameters: {lr, gamma, lmbda, clip_epsilon, entropy_coeff, critic_coeff,
                              epochs, minibatch_size, max_grad_norm, normalize_advantage},
            model: {actor_cells: [64, 64], critic_cells: [128, 128], activation: tanh,
-                   init_scale: 1.0}}
+                   init_scale: 1.0, leader_gate_init: null}}
     num_envs: 16          # scenarios stepped together
     rollout_steps: 128    # steps of every scenario per iteration
     total_steps: 1000000  # scenario steps (each moves the whole fleet)
     seed: 0
     torch_threads: 1
+    max_wall_time_s: null # stop after the iteration that passes this wall time (s)
     eval: {episodes: 8, every_iterations: 10, seed: 10000, test_seed: 50000,
            test_episodes: null, options: {}}
 
@@ -50,8 +62,9 @@ checked and torchrl imports):
 * ``progress.csv``: per iteration the steps, wall time, steps/s, the episodes' returns and each
   group's losses; ``eval_log.csv``: the validation evaluations;
 * ``eval.json``: the last (``trained``) and best (``trained_best``) fleets and the analytic law
-  (both speed laws) on the same held-out test episodes (``eval.test_seed + i``), the wall time,
-  steps/s, versions and command.
+  (both speed laws, and ``analytic_tuned``: the feed-forward law with the gains of
+  ``baselines/configs/tuned/analytic.yaml``) on the same held-out test episodes
+  (``eval.test_seed + i``), the wall time, steps/s, versions and command.
 
 ``agents.mappo_policy.MAPPOPolicy.load(DIR, env)`` flies the trained fleet;
 ``python -m baselines.benchmark --runs DIR`` benchmarks it.
@@ -74,6 +87,7 @@ from typing import Any
 
 import numpy as np
 
+from auv_envs.core.validation import check_range
 from baselines import config_files
 from baselines.cli import ArgumentParser, check_out_dir, run_main
 from baselines.config_files import check_keys, check_min_int, load_yaml, save_yaml
@@ -83,10 +97,11 @@ __all__ = ["apply_overrides", "load_config", "main", "parse_args", "resolve_conf
 
 INSTALL = 'pip install torch==2.13.0 && pip install -e ".[torchrl]"'
 TOP_KEYS = {"trainer", "env", "algo", "num_envs", "rollout_steps", "total_steps", "seed"}
-TOP_KEYS |= {"torch_threads", "eval", "layout"}
-ENV_KEYS = {"leader_variant", "leader_reward", "reward_scale", "options"}
+TOP_KEYS |= {"torch_threads", "eval", "layout", "max_wall_time_s"}
+ENV_KEYS = {"leader_variant", "leader_reward", "reward_scale", "options", "follower_mode"}
+ENV_KEYS |= {"residual"}
 ALGO_KEYS = {"name", "hyperparameters", "model"}
-MODEL_KEYS = {"actor_cells", "critic_cells", "activation", "init_scale"}
+MODEL_KEYS = {"actor_cells", "critic_cells", "activation", "init_scale", "leader_gate_init"}
 EVAL_KEYS = {"episodes", "every_iterations", "seed", "test_seed", "test_episodes", "options"}
 VARIANTS = ("paper", "feedforward")
 FLOAT_HP = {"lr": (0.0, None), "gamma": (0.0, 1.0), "lmbda": (0.0, 1.0)}
@@ -110,11 +125,13 @@ MODEL_DEFAULTS: dict[str, Any] = {
     "critic_cells": [128, 128],
     "activation": "tanh",
     "init_scale": 1.0,
+    "leader_gate_init": None,
 }
 ENV_DEFAULTS: dict[str, Any] = {
     "leader_variant": "paper",
     "leader_reward": "fleet",
     "reward_scale": 0.01,
+    "follower_mode": "direct",
 }
 DEFAULTS: dict[str, Any] = {
     "num_envs": 16,
@@ -133,7 +150,8 @@ EVAL_DEFAULTS: dict[str, Any] = {
 }
 SELECT = "mean_abs_delta_s_m"
 SECTION_KEYS = {"env": ENV_KEYS, "algo": ALGO_KEYS, "eval": EVAL_KEYS}
-OPEN_SECTIONS = {"env.options", "algo.hyperparameters", "algo.model", "eval.options"}
+OPEN_SECTIONS = {"env.options", "env.residual", "algo.hyperparameters", "algo.model"}
+OPEN_SECTIONS |= {"eval.options"}
 
 
 # ---------------------------------------------------------------------- config
@@ -187,6 +205,12 @@ def _check_model(raw: Any) -> dict[str, Any]:
     if scale <= 0:
         raise ValueError(f"algo.model.init_scale must be a finite number > 0, got {scale!r}")
     model["init_scale"] = scale
+    gate = model["leader_gate_init"]
+    if gate is not None:
+        gate = _number("algo.model.leader_gate_init", gate)
+        if not -1.0 < gate < 1.0:
+            raise ValueError(f"algo.model.leader_gate_init must be in (-1, 1), got {gate!r}")
+        model["leader_gate_init"] = gate
     from agents.mappo_policy import ACTIVATIONS
 
     if model["activation"] not in ACTIVATIONS:
@@ -213,6 +237,7 @@ def _check_env(raw: Any) -> dict[str, Any]:
     if scale <= 0:
         raise ValueError(f"env.reward_scale must be a finite number > 0, got {scale!r}")
     env["reward_scale"] = scale
+    _check_follower_mode(env)
     options = {"follower_transmit": False, **as_mapping("env.options", env.get("options"))}
     opts = check_env_options("formation_shared", options)
     if not opts.transmit_gate:
@@ -227,6 +252,29 @@ def _check_env(raw: Any) -> dict[str, Any]:
         raise ValueError(f"env.options: {e}") from None
     env["options"] = options
     return env
+
+
+def _check_follower_mode(env: dict[str, Any]) -> None:
+    """``env.follower_mode`` and, for ``residual``, ``env.residual`` resolved in place (the
+    :class:`agents.residual.ResidualSpec` as a mapping, its defaults filled in)."""
+    from agents.mappo_policy import FOLLOWER_MODES
+    from agents.residual import ResidualSpec
+
+    mode = env["follower_mode"]
+    if mode not in FOLLOWER_MODES:
+        raise ValueError(f"env.follower_mode must be one of {list(FOLLOWER_MODES)}, got {mode!r}")
+    if mode == "direct":
+        if "residual" in env:
+            raise ValueError(
+                "env.residual applies to env.follower_mode: residual only, not 'direct'"
+            )
+        return
+    try:
+        spec = ResidualSpec.from_mapping(env.get("residual"))
+    except (TypeError, ValueError) as e:
+        msg = str(e).replace("env.options.residual", "env.residual")
+        raise ValueError(f"env.{msg}" if msg.startswith("residual.") else msg) from None
+    env["residual"] = spec.as_dict()
 
 
 def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
@@ -248,6 +296,9 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
     }
     for key, default in DEFAULTS.items():
         out[key] = check_min_int(key, cfg.get(key, default), 0 if key == "seed" else 1)
+    wall = cfg.get("max_wall_time_s")
+    out["max_wall_time_s"] = None if wall is None else check_range(
+        "max_wall_time_s", wall, 1.0, 1e7, unit="s")  # fmt: skip
     ev = {**EVAL_DEFAULTS, **as_mapping("eval", cfg.get("eval"))}
     check_keys("eval", ev, EVAL_KEYS)
     ev["episodes"] = check_min_int("eval.episodes", ev["episodes"], 0)
@@ -305,10 +356,11 @@ def _critic(group: str, layout, cells: list[int], activation: str):
 
 def build_losses(cfg: dict[str, Any], layout) -> tuple[dict[str, Any], dict[str, Any]]:
     """``(actors, losses)`` per group: the actors of :func:`agents.mappo_policy.build_actor`
-    and a ``ClipPPOLoss`` with its centralised critic and GAE estimator."""
+    (a residual follower's output layer zeroed) and a ``ClipPPOLoss`` with its centralised
+    critic and GAE estimator."""
     from torchrl.objectives import ClipPPOLoss, ValueEstimators
 
-    from agents.mappo_policy import GROUPS, build_actor
+    from agents.mappo_policy import GROUPS, build_actor, zero_output_layer
 
     hp, model = cfg["algo"]["hyperparameters"], cfg["algo"]["model"]
     actors, losses = {}, {}
@@ -316,6 +368,12 @@ def build_losses(cfg: dict[str, Any], layout) -> tuple[dict[str, Any], dict[str,
         actors[g] = build_actor(
             g, layout, model["actor_cells"], model["activation"], model["init_scale"]
         )
+        if g == "follower" and cfg["env"].get("follower_mode", "direct") == "residual":
+            zero_output_layer(actors[g])  # the correction starts at 0: the analytic law
+        if g == "leader" and model.get("leader_gate_init") is not None:
+            start = np.zeros(layout.leader_dim)  # the gate first, then a message's values
+            start[0] = model["leader_gate_init"]
+            zero_output_layer(actors[g], start)
         loss = ClipPPOLoss(
             actor_network=actors[g],
             critic_network=_critic(g, layout, model["critic_cells"], model["activation"]),
@@ -376,10 +434,11 @@ def validate(cfg: dict[str, Any], actors: dict[str, Any], task) -> dict[str, Any
 
 
 def test_metrics(cfg: dict[str, Any], out: Path) -> dict[str, Any]:
-    """The last and best fleets and the analytic law (both speed laws) on the held-out test
-    episodes (``eval.test_seed + i``), each on its own batched task."""
+    """The last and best fleets and the analytic law (both speed laws, the tuned gains) on the
+    held-out test episodes (``eval.test_seed + i``), each on its own batched task."""
     from agents import AnalyticPolicy
     from agents.mappo_policy import MAPPOPolicy
+    from baselines.tune import make_tuned_policy
 
     ev = cfg["eval"]
     n = ev["test_episodes"] if ev["test_episodes"] is not None else ev["episodes"]
@@ -390,6 +449,7 @@ def test_metrics(cfg: dict[str, Any], out: Path) -> dict[str, Any]:
     }
     for v in VARIANTS:
         makers[f"analytic_{v}"] = lambda t, v=v: AnalyticPolicy(t, variant=v)
+    makers["analytic_tuned"] = lambda t: make_tuned_policy("analytic", t)
     return {name: _metrics(t := _eval_task(cfg, n), make(t), seeds) for name, make in
             makers.items()}  # fmt: skip
 
@@ -461,7 +521,7 @@ def train(cfg: dict[str, Any], out: Path, log=print, progress_bar: bool = False)
     ``eval.json`` holds."""
     import torch
 
-    from agents.mappo_policy import BEST_FILE, GROUPS, LAST_FILE, FleetLayout
+    from agents.mappo_policy import BEST_FILE, GROUPS, LAST_FILE, FleetLayout, follower_residual
     from auv_envs import formation_v0
     from train.mappo_rollout import FleetCollector
 
@@ -480,7 +540,8 @@ def train(cfg: dict[str, Any], out: Path, log=print, progress_bar: bool = False)
     optim = torch.optim.Adam(params, lr=cfg["algo"]["hyperparameters"]["lr"])
     collector = FleetCollector(venv, actors, layout, env_cfg["leader_variant"],
                                env_cfg["reward_scale"], env_cfg["leader_reward"],
-                               seed=cfg["seed"])  # fmt: skip
+                               seed=cfg["seed"],
+                               residual=follower_residual(venv, cfg))  # fmt: skip
     T, N = cfg["rollout_steps"], cfg["num_envs"]
     iterations = max(1, math.ceil(cfg["total_steps"] / (T * N)))
     ev = cfg["eval"]
@@ -511,7 +572,8 @@ def train(cfg: dict[str, Any], out: Path, log=print, progress_bar: bool = False)
                 bar.update(T * N)
             else:
                 log(_line(row))
-            last = it == iterations
+            time_up = cfg["max_wall_time_s"] is not None and wall >= cfg["max_wall_time_s"]
+            last = it == iterations or time_up
             every = ev["every_iterations"]
             if val_task is not None and ((every and it % every == 0) or last):
                 metrics = validate(cfg, actors, val_task)
@@ -522,13 +584,16 @@ def train(cfg: dict[str, Any], out: Path, log=print, progress_bar: bool = False)
                     best = {"iteration": it, "env_steps": steps, "validation": metrics}
                     save_actors(actors, out / BEST_FILE)
                     (out / "best.json").write_text(json.dumps(json_safe(best), indent=2))
+            if time_up:
+                break
     if bar is not None:
         bar.close()
     wall = time.perf_counter() - t0
     save_actors(actors, out / LAST_FILE)
     result: dict[str, Any] = {
         "trainer": "mappo",
-        "iterations": iterations,
+        "iterations": len(rows),
+        "planned_iterations": iterations,
         "last": rows[-1],
         "best": best,
         "training": {
