@@ -471,3 +471,17 @@ def test_residual_run_trains_and_loads_by_dir(residual_run):
     bench.reset(seed=7)
     policy.reset(seed=7)
     np.testing.assert_array_equal(bench.act(obs), policy.act(obs))
+
+
+def test_shipped_residual_config_trains_from_the_command_line(tmp_path, capsys):
+    pytest.importorskip("torchrl")
+    out = tmp_path / "run"
+    sets = ["num_envs=2", "rollout_steps=16", "total_steps=32", "env.options.episode_length_s=2.0",
+            "algo.hyperparameters.minibatch_size=16", "algo.hyperparameters.epochs=1",
+            "eval.episodes=1"]  # fmt: skip
+    argv = ["--config", str(tm.CONFIG_DIR / "mappo_formation_residual.yaml"), "--out", str(out),
+            "--no-progress-bar", *[a for s in sets for a in ("--set", s)]]  # fmt: skip
+    assert tm.main(argv) == 0
+    ev = json.loads((out / "eval.json").read_text())
+    assert ev["iterations"] == 1 and "analytic_tuned" in ev["policies"]
+    assert "analytic_tuned" in capsys.readouterr().out
