@@ -135,3 +135,14 @@ def test_rows_carry_episode_intervals_of_bits_and_steady_error() -> None:
             assert lo <= r[k] + 1e-12 and r[k] <= hi + 1e-12, (r["policy"], k)
     event = next(r for r in rows if r["policy"] == "analytic_event")
     assert event["steady_abs_delta_s_m_ci_high"] > event["steady_abs_delta_s_m_ci_low"]
+
+
+SHIPPED_CONFIGS = sorted(pareto.CONFIG_DIR.glob("pareto*.yaml"))
+
+
+@pytest.mark.parametrize("path", SHIPPED_CONFIGS, ids=lambda p: p.name)
+def test_every_shipped_pareto_config_resolves(path: Path) -> None:
+    """Each config in baselines/configs/ gives valid env options for every (scenario, setting),
+    the hand-made messages and the learned gates' options included."""
+    cfg = pareto.resolve_config(yaml.safe_load(path.read_text()))
+    assert cfg["scenarios"] and cfg["periods_s"]

@@ -14,6 +14,7 @@ tuned: true                  # also analytic_tuned, ilos_tuned, analytic_event_t
 runs:                        # trained policies: shipped models by name (agents/pretrained/) or
   - ppo_pipeline             # training run folders (train.train_sb3 --out); --runs overrides,
   - ppo_pipeline_residual    # and --runs with no value flies the analytic policies alone
+  - ppo_pipeline_residual_tuned
   - ppo_formation_residual
   - ppo_leader_gate
   - ppo_leader_gate_b10
