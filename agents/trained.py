@@ -48,6 +48,7 @@ does.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 from types import SimpleNamespace
@@ -162,6 +163,13 @@ def resolve_run_paths(path: str | Path) -> tuple[Path, Path]:
             "the env kind and the analytic roles"
         )
     return model, config
+
+
+def _same_option(a: Any, b: Any) -> bool:
+    """Whether two observation option values are the same (numbers and sequences by value)."""
+    if a is None or b is None or isinstance(a, str) or isinstance(b, str):
+        return a == b
+    return bool(np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float)))
 
 
 def policy_of(model, env, config: dict[str, Any], obs_normalizer: Any = None):
@@ -426,7 +434,59 @@ class TrainedPolicy:
         its env with them."""
         return observation_options_of(self.config)
 
+    def _check_env_kind(self) -> None:
+        """A one-AUV model on a formation env, or a formation model on the one-AUV env: an
+        error naming both (before the spaces, whose sizes would only hint at it)."""
+        from auv_envs.tasks import PipelineFollowingTask
+
+        task = self._task
+        if task is None:
+            return
+        single = isinstance(task, PipelineFollowingTask)
+        if self.base_kind == "pipeline" and not single:
+            raise ValueError(
+                f"a model trained on env kind {self.kind!r} drives one AUV on "
+                f"auv_envs/PipelineFollowing-v0; this env is a formation "
+                f"({type(task).__name__}): use a formation_follower, formation_shared or "
+                "formation_residual run"
+            )
+        if self.base_kind != "pipeline" and single:
+            raise ValueError(
+                f"a model trained on env kind {self.kind!r} drives followers of a formation; "
+                "this env is the one-AUV auv_envs/PipelineFollowing-v0: use a pipeline or "
+                "pipeline_residual run"
+            )
+
+    def _check_observation_options(self) -> None:
+        """The env's observation-only options (fine error scale, curvature preview, observed
+        senders) must be the model's: the same shape with another scale means other features."""
+        from auv_envs.tasks.options import OBSERVATION_OPTIONS
+
+        env_opts = getattr(self._task, "options", None)
+        if env_opts is None:
+            return
+        fields = {f.name: f for f in dataclasses.fields(env_opts)}
+        trained = observation_options_of(self.config)
+        for key in OBSERVATION_OPTIONS:
+            if key not in fields:
+                continue
+            default = fields[key].default
+            if (
+                default is dataclasses.MISSING
+                and fields[key].default_factory is not dataclasses.MISSING
+            ):
+                default = fields[key].default_factory()
+            mine, theirs = trained.get(key, default), getattr(env_opts, key)
+            if not _same_option(mine, theirs):
+                raise ValueError(
+                    f"observation options mismatch: the {self.algo} model was trained with "
+                    f"{key}={mine!r}, the env has {key}={theirs!r} (same shape, other features): "
+                    f"build the env with {observation_options_of(self.config) or {key: mine}}"
+                )
+
     def _check_spaces(self, env) -> None:
+        self._check_env_kind()
+        self._check_observation_options()
         obs_space, act_space = self._env_spaces(env)
         names = getattr(getattr(self._task, "layout", None), "names", None)
         opts = self.observation_options

@@ -153,6 +153,8 @@ def test_a_start_near_the_end_ends_cleanly():
         ({"start_arc_length_m": "random"}, "positions_m"),  # the paper's fixed start
         ({"start_arc_length_m": 50.0}, "would ignore"),  # a number is ignored there too
         ({"start": {"arc_length_m": 50.0}}, "would ignore"),
+        ({"start_arc_length_m": None}, r"number >= 0 \(m\), \[lo, hi\] \(m\) or 'random'"),
+        ({"start_arc_length_m": "foo"}, r"'random' or \[lo, hi\]"),  # the value before the start
         ({"pipeline": "s_curve", "start_arc_length_m": "anywhere"}, "arc_length_range_m"),
         ({"pipeline": "s_curve", "start_arc_length_m": [20.0, 10.0]}, "arc_length_range_m"),
         ({"pipeline": "s_curve", "start_arc_length_m": [-1.0, 10.0]}, "arc_length_range_m"),

@@ -43,6 +43,14 @@ def test_shipped_config_resolves():
     assert cfg["env"]["leader_reward"] == "fleet"
 
 
+def test_one_sample_minibatches_train_without_advantage_normalisation():
+    raw = tiny_config()
+    raw["algo"] = {**raw.get("algo", {}), "hyperparameters": {
+        **(raw.get("algo", {}).get("hyperparameters") or {}),
+        "minibatch_size": 1, "normalize_advantage": False}}  # fmt: skip
+    assert tm.resolve_config(raw)["algo"]["hyperparameters"]["minibatch_size"] == 1
+
+
 def test_followers_masked_unless_the_config_says():
     assert tm.resolve_config(tiny_config())["env"]["options"]["follower_transmit"] is False
     raw = tiny_config(env={"options": {**TINY_OPTIONS, "follower_transmit": True}})
@@ -68,6 +76,8 @@ def test_followers_masked_unless_the_config_says():
         ({"eval": {"every": 3}}, ["unknown keys ['every']", "every_iterations"]),
         ({"rollout_steps": 0}, ["rollout_steps", ">= 1"]),
         ({"trainer": "rllib"}, ["trainer", "mappo"]),
+        ({"algo": {"hyperparameters": {"minibatch_size": 1}}}, ["minibatch_size=1", ">= 2"]),
+        ({"num_envs": 1, "rollout_steps": 1}, ["rollout_steps=1", "normalize_advantage"]),
     ],
 )
 def test_bad_config_names_the_key(change, words):

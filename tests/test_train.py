@@ -202,11 +202,26 @@ def test_mismatched_env_raises_a_clear_error(runs):
     dyn = gym.make("auv_envs/PipelineFollowing-v0", vehicle_model="dynamic", **SHORT)
     with pytest.raises(ValueError, match="action space mismatch"):
         TrainedPolicy.load(runs["pipeline"], dyn)
-    with pytest.raises(ValueError, match="observation space mismatch"):
+    with pytest.raises(ValueError, match="drives followers of a formation"):
         TrainedPolicy.load(runs["formation_shared"], gym.make("auv_envs/PipelineFollowing-v0"))
+    with pytest.raises(ValueError, match="drives one AUV on auv_envs/PipelineFollowing-v0"):
+        TrainedPolicy.load(runs["pipeline"], gym.make("auv_envs/FormationFollower-v0", **SHORT))
     lost = gym.make("auv_envs/PipelineFollowing-v0", lost_distance_m=20.0)
     with pytest.raises(ValueError, match=r"s_e.*y_e"):
         TrainedPolicy.load(runs["pipeline"], lost)
+
+
+def test_other_observation_options_of_the_same_shape_are_refused(runs):
+    """A curvature preview at other distances (same count: same observation shape) gives other
+    features: refused, naming the option and the model's value."""
+    from auv_envs.tasks.options import DEFAULT_PREVIEW_M
+
+    other = tuple(2.0 * d for d in DEFAULT_PREVIEW_M)
+    env = gym.make("auv_envs/PipelineFollowing-v0", curvature_preview_m=other, **SHORT)
+    with pytest.raises(ValueError, match=r"curvature_preview_m=\("):
+        TrainedPolicy.load(runs["pipeline"], env)
+    same = gym.make("auv_envs/PipelineFollowing-v0", curvature_preview_m=DEFAULT_PREVIEW_M, **SHORT)
+    assert TrainedPolicy.load(runs["pipeline"], same).act(same.reset(seed=0)[0]).shape == (2,)
 
 
 def test_missing_run_files(tmp_path, runs):

@@ -296,6 +296,15 @@ def resolve_config(raw: Mapping[str, Any]) -> dict[str, Any]:
     }
     for key, default in DEFAULTS.items():
         out[key] = check_min_int(key, cfg.get(key, default), 0 if key == "seed" else 1)
+    hp = out["algo"]["hyperparameters"]
+    samples = out["num_envs"] * out["rollout_steps"]
+    if hp["normalize_advantage"] and min(hp["minibatch_size"], samples) < 2:
+        raise ValueError(
+            "algo.hyperparameters.minibatch_size and num_envs x rollout_steps must both be >= 2 "
+            "with algo.hyperparameters.normalize_advantage: true (advantages normalised over one "
+            f"sample are 0 / 0), got minibatch_size={hp['minibatch_size']}, num_envs x "
+            f"rollout_steps={samples}"
+        )
     wall = cfg.get("max_wall_time_s")
     out["max_wall_time_s"] = None if wall is None else check_range(
         "max_wall_time_s", wall, 1.0, 1e7, unit="s")  # fmt: skip
@@ -704,7 +713,9 @@ def _main(argv: list[str] | None = None) -> int:
             (out / name).unlink(missing_ok=True)
     result = train(cfg, out, progress_bar=not args.no_progress_bar)
     print(summary(result))
-    print(f"wrote config.yaml, policy.pt, best_policy.pt, progress.csv, eval.json to {out}")
+    files = ("config.yaml", "policy.pt", "best_policy.pt", "best.json", "progress.csv",
+             "eval_log.csv", "eval.json")  # fmt: skip
+    print(f"wrote {', '.join(n for n in files if (out / n).exists())} to {out}")
     return 0
 
 

@@ -157,6 +157,8 @@ class StartConfig:
         if r is None:
             return
         name = "start.arc_length_range_m (start_arc_length_m)"
+        if isinstance(r, str) and r != "random":
+            raise ValueError(f"{name} must be None, 'random' or [lo, hi] (m), got {r!r}")
         if self.positions_m is not None:
             raise ValueError(
                 f"{name} = {r!r} draws where the fleet starts along the pipeline, in its "
@@ -164,8 +166,6 @@ class StartConfig:
                 "None}), not fixed start positions"
             )
         if isinstance(r, str):
-            if r != "random":
-                raise ValueError(f"{name} must be None, 'random' or [lo, hi] (m), got {r!r}")
             return
         if isinstance(r, (bytes, Mapping)) or np.ndim(r) != 1 or len(r) != 2:
             raise OptionTypeError(f"{name} must be None, 'random' or [lo, hi] (m), got {r!r}")

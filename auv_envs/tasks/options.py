@@ -317,6 +317,11 @@ def _start(kw: dict[str, Any], default: StartConfig) -> StartConfig:
     elif not isinstance(start, StartConfig):
         raise OptionTypeError(f"start must be a dict or StartConfig, got {start!r}")
     changes = {_START_KEYS[k]: kw.pop(k) for k in list(kw) if k in _START_KEYS}
+    if "arc_length_m" in changes and changes["arc_length_m"] is None:
+        raise OptionTypeError(
+            "start_arc_length_m must be a number >= 0 (m), [lo, hi] (m) or 'random', got None "
+            "(leave it out for the env's default start)"
+        )
     arc = changes.get("arc_length_m")
     if isinstance(arc, str) or (np.ndim(arc) == 1 and not isinstance(arc, bytes)):
         # "random" or [lo, hi]: the leader's start arc length drawn per episode
