@@ -484,8 +484,23 @@ class TrainedPolicy:
                     f"build the env with {observation_options_of(self.config) or {key: mine}}"
                 )
 
+    def _check_vehicle(self) -> None:
+        """The env's vehicle must be the model's: other commands even at the same shape (a
+        kinematic model's [speed, yaw rate] against an underactuated one's [tau_u, delta_r])."""
+        sim = getattr(getattr(self._task, "inner", self._task), "sim", None)
+        if sim is not None:
+            env_vehicle = (sim.config.vehicle_model, sim.config.actuation)
+            if env_vehicle != self.vehicle:
+                raise ValueError(
+                    f"action space mismatch: the {self.algo} model was trained on vehicle_model="
+                    f"{self.vehicle[0]!r}, actuation={self.vehicle[1]!r}; the env has "
+                    f"vehicle_model={env_vehicle[0]!r}, actuation={env_vehicle[1]!r} (its "
+                    "actions command other quantities)"
+                )
+
     def _check_spaces(self, env) -> None:
         self._check_env_kind()
+        self._check_vehicle()
         self._check_observation_options()
         obs_space, act_space = self._env_spaces(env)
         names = getattr(getattr(self._task, "layout", None), "names", None)
@@ -507,16 +522,6 @@ class TrainedPolicy:
             np.all(np.asarray(act_space.low) == -1) and np.all(np.asarray(act_space.high) == 1)
         ):
             raise ValueError("the env's action space must be Box(-1, 1) (an auv_envs env)")
-        sim = getattr(getattr(self._task, "inner", self._task), "sim", None)
-        if sim is not None:  # same shape, other commands: a kinematic model's [speed, yaw rate]
-            env_vehicle = (sim.config.vehicle_model, sim.config.actuation)  # vs [tau_u, delta_r]
-            if env_vehicle != self.vehicle:
-                raise ValueError(
-                    f"action space mismatch: the {self.algo} model was trained on vehicle_model="
-                    f"{self.vehicle[0]!r}, actuation={self.vehicle[1]!r}; the env has "
-                    f"vehicle_model={env_vehicle[0]!r}, actuation={env_vehicle[1]!r} (its "
-                    "actions command other quantities)"
-                )
 
     # ------------------------------------------------------------------ policy api
     def reset(self, seed: int | None = None, envs: np.ndarray | None = None) -> None:
