@@ -54,7 +54,9 @@ __all__ = [
     "compose_followers",
     "follower_residual",
     "zero_output_layer",
+    "INSTALL",
     "is_mappo_run",
+    "require_torchrl",
     "resolve_mappo_run",
 ]
 
@@ -229,10 +231,14 @@ def build_actor(
 
 def resolve_mappo_run(path: str | Path, which: str = "best") -> tuple[Path, Path]:
     """``(weights file, config.yaml)`` of a ``train.train_mappo`` run folder (``which``:
-    ``"best"`` or ``"last"``) or of one of its ``.pt`` files; ``FileNotFoundError`` otherwise."""
+    ``"best"`` or ``"last"``), of one of its ``.pt`` files or of a shipped MAPPO model's bare
+    name (``agents/pretrained/NAME/``: its ``policy.pt`` holds the shipped actors, whichever
+    ``which``); ``FileNotFoundError`` otherwise."""
+    from agents.trained import resolve_name
+
     if which not in ("best", "last"):
         raise ValueError(f"which must be 'best' or 'last', got {which!r}")
-    p = Path(path)
+    p = resolve_name(path)
     if p.is_file() and p.suffix == ".pt":
         weights = p
     else:
@@ -251,13 +257,32 @@ def resolve_mappo_run(path: str | Path, which: str = "best") -> tuple[Path, Path
 
 
 def is_mappo_run(path: str | Path) -> bool:
-    """Whether ``path`` is a ``train.train_mappo`` run folder or weights file."""
+    """Whether ``path`` is a ``train.train_mappo`` run folder or weights file, or a shipped
+    MAPPO model's name."""
     try:
         _, config = resolve_mappo_run(path)
         data = safe_load(config.read_text()) or {}
     except (FileNotFoundError, yaml.YAMLError):
         return False
     return isinstance(data, dict) and data.get("trainer") == "mappo"
+
+
+#: how to install what a MAPPO model needs
+INSTALL = 'pip install torch==2.13.0 && pip install -e ".[torchrl]"'
+
+
+def require_torchrl(what: str = "this") -> None:
+    """``ImportError`` naming the ``torchrl`` extra (``what``: the start of its message) when
+    torchrl or tensordict is not installed."""
+    import importlib.util
+
+    missing = [m for m in ("torchrl", "tensordict") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise ImportError(
+            f"{what}: it needs the optional dependency {missing[0]!r} (the torchrl extra): "
+            f"{INSTALL}",
+            name=missing[0],
+        )
 
 
 class MAPPOPolicy:
@@ -276,10 +301,13 @@ class MAPPOPolicy:
         layout = FleetLayout.of(task, bool(options.get("follower_transmit", False)))
         saved = config.get("layout")
         if saved is not None and asdict(layout) != dict(saved):
+            have = asdict(layout)
+            diff = [k for k in have if have[k] != dict(saved).get(k)]
             raise ValueError(
-                f"observation/action space mismatch: the run was trained on the layout {saved}, "
-                f"this env has {asdict(layout)} (fleet size, vehicle_model, message_mode or "
-                f"observation options differ)"
+                "observation/action space mismatch: the run was trained on the layout "
+                f"{', '.join(f'{k}={dict(saved).get(k)}' for k in diff)}, this env has "
+                f"{', '.join(f'{k}={have[k]}' for k in diff)} (fleet size, vehicle_model, "
+                "message_mode or observation options differ)"
             )
         self.layout = layout
         variant = (config.get("env") or {}).get("leader_variant", "paper")
@@ -292,10 +320,12 @@ class MAPPOPolicy:
     def load(
         cls, path: str | Path, env, config: dict[str, Any] | None = None, which: str = "best"
     ) -> MAPPOPolicy:
-        """Restore the actors of a run folder or weights file for ``env``."""
+        """Restore the actors of a run folder, weights file or shipped name for ``env``;
+        ``ImportError`` naming the ``torchrl`` extra when torchrl is not installed."""
+        weights, config_path = resolve_mappo_run(path, which)
+        require_torchrl(f"{path} is a MAPPO model")
         import torch
 
-        weights, config_path = resolve_mappo_run(path, which)
         if config is None:
             config = safe_load(config_path.read_text()) or {}
         if config.get("trainer") != "mappo":

@@ -40,7 +40,8 @@ A ``leader_gate`` model (:mod:`agents.learned_gate`) loads as a
 
 ``TrainedPolicy.load(NAME, env)`` with a bare name (letters, digits, ``_ . -``; not an existing
 path) loads the shipped model ``agents/pretrained/NAME/`` (:func:`pretrained_names` lists them;
-layout: ``agents/pretrained/README.md``).
+layout: ``agents/pretrained/README.md``); a shipped MAPPO fleet's name (registry ``algo: MAPPO``)
+loads as :class:`agents.mappo_policy.MAPPOPolicy`, as its run folder does.
 
 Importing this module imports neither torch nor stable_baselines3; :meth:`TrainedPolicy.load`
 does.
@@ -65,6 +66,7 @@ from agents.learned_common import (
 from auv_envs.yaml_io import safe_load
 
 __all__ = [
+    "MODEL_FILES",
     "PRETRAINED_DIR",
     "TrainedPolicy",
     "deterministic_actions",
@@ -74,7 +76,9 @@ __all__ = [
     "observation_options_of",
     "policy_of",
     "pretrained_names",
+    "resolve_name",
     "resolve_run_paths",
+    "shipped_model_file",
     "withdrawn_models",
 ]
 
@@ -97,12 +101,26 @@ _TRAIN_HINT = (
 )
 
 
+#: the model file of a shipped model's folder: an SB3 model (``train.train_sb3``) or a MAPPO
+#: fleet's actors (``train.train_mappo``, :class:`agents.mappo_policy.MAPPOPolicy`)
+MODEL_FILES = ("model.zip", "policy.pt")
+
+
+def shipped_model_file(folder: str | Path) -> Path | None:
+    """The model file (:data:`MODEL_FILES`) of a shipped model's ``folder``; None if it holds
+    none."""
+    for name in MODEL_FILES:
+        if (Path(folder) / name).is_file():
+            return Path(folder) / name
+    return None
+
+
 def pretrained_names() -> list[str]:
     """The names of the shipped models: the folders of ``agents/pretrained/`` holding a
-    ``model.zip``."""
+    model file (``model.zip``, or a MAPPO fleet's ``policy.pt``)."""
     if not PRETRAINED_DIR.is_dir():
         return []
-    return sorted(p.name for p in PRETRAINED_DIR.iterdir() if (p / "model.zip").is_file())
+    return sorted(p.name for p in PRETRAINED_DIR.iterdir() if shipped_model_file(p) is not None)
 
 
 def withdrawn_models() -> dict[str, dict[str, str]]:
@@ -120,16 +138,17 @@ def withdrawn_models() -> dict[str, dict[str, str]]:
     }
 
 
-def _resolve_name(path: str | Path) -> Path:
-    """``path`` itself if it exists or is not a bare name; else the shipped model's folder.
-    A withdrawn model's name raises ``FileNotFoundError`` naming its reason and replacement."""
+def resolve_name(path: str | Path) -> Path:
+    """``path`` itself if it exists or is not a bare name; else the shipped model's folder
+    (``agents/pretrained/NAME/``, an SB3 or a MAPPO model). A withdrawn model's name raises
+    ``FileNotFoundError`` naming its reason and replacement, an unknown one the shipped names."""
     p = Path(path)
     if p.exists() or not isinstance(path, str) or not _NAME.fullmatch(path):
         return p
-    if path.endswith(".zip") or path in (".", ".."):
+    if path.endswith((".zip", ".pt")) or path in (".", ".."):
         return p
     folder = PRETRAINED_DIR / path
-    if (folder / "model.zip").is_file():
+    if shipped_model_file(folder) is not None:
         return folder
     gone = withdrawn_models().get(path)
     if gone is not None:
@@ -149,7 +168,7 @@ def _resolve_name(path: str | Path) -> Path:
 def resolve_run_paths(path: str | Path) -> tuple[Path, Path]:
     """``(model.zip, config.yaml)`` of a run folder, of a model file (config next to it) or of
     a shipped model's bare name (``agents/pretrained/NAME/``)."""
-    p = _resolve_name(path)
+    p = resolve_name(path)
     model = p / "model.zip" if p.is_dir() else p
     if not model.is_file() and model.suffix != ".zip":
         model = model.with_suffix(".zip")
@@ -332,7 +351,13 @@ class TrainedPolicy:
     # ------------------------------------------------------------------ construction
     @classmethod
     def load(cls, path: str | Path, env, device: str = "cpu") -> TrainedPolicy:
-        """Load ``model.zip`` and ``config.yaml`` of a run folder (or a model file) for ``env``."""
+        """Load ``model.zip`` and ``config.yaml`` of a run folder (or a model file) for ``env``;
+        a MAPPO fleet (a ``train.train_mappo`` run or shipped name) loads as
+        :meth:`agents.mappo_policy.MAPPOPolicy.load` (its best actors; ``device`` unused)."""
+        from agents.mappo_policy import MAPPOPolicy, is_mappo_run
+
+        if is_mappo_run(resolved := resolve_name(path)):
+            return MAPPOPolicy.load(resolved, env)
         model_path, config_path = resolve_run_paths(path)
         config = safe_load(config_path.read_text()) or {}
         name = str((config.get("algo") or {}).get("name", "")).upper()

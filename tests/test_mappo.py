@@ -485,3 +485,125 @@ def test_shipped_residual_config_trains_from_the_command_line(tmp_path, capsys):
     ev = json.loads((out / "eval.json").read_text())
     assert ev["iterations"] == 1 and "analytic_tuned" in ev["policies"]
     assert "analytic_tuned" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------------- shipping (train.ship)
+def _formation_benchmark(tmp_path, position_noise_m: float = 0.0):
+    """A three-scenario benchmark: a short formation one (the given start noise), one with
+    another fleet size (not flown by a 3-vehicle fleet) and a single-AUV one (not flown)."""
+    cfg = {
+        "episodes": 2,
+        "seed": 20000,
+        "scenarios": [
+            {"name": "short_formation", "env": "formation", "split": "heldout",
+             "options": {**TINY_OPTIONS, "position_noise_m": position_noise_m}},
+            {"name": "short_4_followers", "env": "formation", "split": "heldout",
+             "episodes": 1, "options": {**TINY_OPTIONS, "n_followers": 4}},
+            {"name": "short_pipe", "env": "pipeline", "split": "train", "episodes": 1,
+             "options": {"episode_length_s": 2.0}},
+        ],
+    }  # fmt: skip
+    path = tmp_path / f"bench_{position_noise_m:g}.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def test_a_mappo_run_ships_loads_by_name_and_reproduces_its_evaluation(
+    residual_run, tmp_path, monkeypatch
+):
+    import agents.trained as trained_mod
+    from agents import TrainedPolicy
+    from agents.mappo_policy import MAPPOPolicy
+    from baselines.benchmark import policy_specs
+    from baselines.env_factory import make_eval_task
+    from train import ship as ship_mod
+
+    out, cfg, _ = residual_run
+    dest = tmp_path / "pretrained"
+    dest.mkdir()
+    lines: list[str] = []
+    folder = ship_mod.ship(out, "tiny_mappo", episodes=2, dest=dest,
+                           benchmark=_formation_benchmark(tmp_path), log=lines.append)  # fmt: skip
+    for f in ("policy.pt", "config.yaml", "eval.json", "best.json", "seed", "evaluation.json"):
+        assert (folder / f).is_file(), f
+    assert not (folder / "model.zip").exists()
+    assert (folder / "policy.pt").read_bytes() == (out / "best_policy.pt").read_bytes()
+    entry = yaml.safe_load((dest / "registry.yaml").read_text())["tiny_mappo"]
+    assert entry["algo"] == "MAPPO" and entry["kind"] == "formation" and entry["model"] == "best"
+    assert entry["timesteps"] == json.loads((out / "best.json").read_text())["env_steps"]
+    assert "mean_abs_delta_s_m" in entry["test"]
+    # the scenario of another fleet size is named as not flown (the single-AUV one is no fleet's)
+    assert len(lines) == 1 and "short_4_followers (heldout)" in lines[0] and "n_agents" in lines[0]
+    saved = json.loads((folder / "evaluation.json").read_text())
+    assert "torchrl" in saved["versions"] and saved["seeds"] == [50_000, 50_001]
+    # the shipped evaluation is the trainer's own of its best actors on the same test seeds
+    ev = json.loads((out / "eval.json").read_text())
+    assert ev["test_seeds"] == saved["seeds"]
+    for key in ("mean_abs_delta_s_m", "fleet_bits_per_s", "mean_return"):
+        assert saved["metrics"][key] == pytest.approx(ev["policies"]["trained_best"][key]), key
+    again = ship_mod.evaluate_shipped(folder)
+    for key, value in saved["metrics"].items():
+        if isinstance(value, float) and np.isfinite(value):
+            assert again[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+    # by name: MAPPOPolicy, TrainedPolicy (dispatching) and the benchmark's --runs
+    monkeypatch.setattr(trained_mod, "PRETRAINED_DIR", dest)
+    assert trained_mod.pretrained_names() == ["tiny_mappo"]
+    task = make_eval_task("formation", 2, cfg["env"]["options"])
+    obs, _ = task.reset(seeds=np.array([7, 8]))
+    ref = MAPPOPolicy.load(out, task)
+    ref.reset(seed=7)
+    want = ref.act(obs)
+    (spec,) = policy_specs({"variants": [], "runs": ["tiny_mappo"], "baselines": False,
+                            "tuned": False, "device": "cpu"})  # fmt: skip
+    assert spec.name == "tiny_mappo" and spec.env == "formation" and spec.trained
+    for policy in (MAPPOPolicy.load("tiny_mappo", task), TrainedPolicy.load("tiny_mappo", task),
+                   spec.make(task)):  # fmt: skip
+        assert isinstance(policy, MAPPOPolicy)
+        policy.reset(seed=7)
+        np.testing.assert_array_equal(policy.act(obs), want)
+    # --which last ships the final actors; an existing name needs --overwrite
+    with pytest.raises(ValueError, match="exists"):
+        ship_mod.ship(out, "tiny_mappo", episodes=1, dest=dest, benchmark=None)
+    ship_mod.ship(out, "tiny_mappo", which="last", episodes=1, dest=dest, benchmark=None,
+                  overwrite=True)  # fmt: skip
+    assert (folder / "policy.pt").read_bytes() == (out / "policy.pt").read_bytes()
+    assert yaml.safe_load((dest / "registry.yaml").read_text())["tiny_mappo"]["model"] == "last"
+
+
+def test_an_unsafe_mappo_run_is_not_shipped(residual_run, tmp_path):
+    """A fleet that loses vehicles on its validation and test episodes (its config's start noise
+    far beyond the lost distance), or on a benchmark episode, is refused; nothing is written."""
+    import shutil
+
+    from train import ship as ship_mod
+
+    out, _, _ = residual_run
+    dest = tmp_path / "pretrained"
+    dest.mkdir()
+    unsafe = tmp_path / "unsafe"
+    shutil.copytree(out, unsafe)
+    cfg = yaml.safe_load((unsafe / "config.yaml").read_text())
+    cfg["eval"]["options"]["position_noise_m"] = 5000.0
+    (unsafe / "config.yaml").write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ship_mod.UnsafeModelError, match="refusing to ship") as err:
+        ship_mod.ship(unsafe, "unsafe_mappo", episodes=1, dest=dest, benchmark=None)
+    assert err.value.episodes[0] == "validation episode seed 10000: lost vehicle"
+    assert "test episode seed 50001: lost vehicle" in err.value.episodes
+    with pytest.raises(ship_mod.UnsafeModelError, match="short_formation") as err:
+        ship_mod.ship(out, "unsafe_mappo", episodes=1, dest=dest,
+                      benchmark=_formation_benchmark(tmp_path, 5000.0))  # fmt: skip
+    assert err.value.episodes == [f"benchmark short_formation (heldout) episode seed {20000 + i}: "
+                                  "lost vehicle" for i in range(2)]  # fmt: skip
+    assert not (dest / "unsafe_mappo").exists() and not (dest / "registry.yaml").exists()
+
+
+def test_a_mappo_model_without_torchrl_names_the_extra(tmp_path, monkeypatch):
+    from agents import TrainedPolicy
+    from agents.mappo_policy import MAPPOPolicy
+
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"trainer": "mappo"}))
+    (tmp_path / "policy.pt").write_bytes(b"")
+    monkeypatch.setitem(sys.modules, "torchrl", None)
+    for load in (MAPPOPolicy.load, TrainedPolicy.load):
+        with pytest.raises(ImportError, match=r"MAPPO model.*'torchrl'.*\.\[torchrl\]"):
+            load(tmp_path, None)

@@ -13,7 +13,12 @@ import yaml
 pytest.importorskip("stable_baselines3")
 
 from agents import TrainedPolicy  # noqa: E402
-from agents.trained import PRETRAINED_DIR, pretrained_names, withdrawn_models  # noqa: E402
+from agents.trained import (  # noqa: E402
+    PRETRAINED_DIR,
+    pretrained_names,
+    shipped_model_file,
+    withdrawn_models,
+)
 from baselines.env_factory import make_eval_task  # noqa: E402
 from baselines.evaluation import run_episodes  # noqa: E402
 from train import ship as ship_mod  # noqa: E402
@@ -25,6 +30,17 @@ REQUIRED_KINDS = {"pipeline", "pipeline_residual", "formation_residual", "leader
 
 def _config(name: str) -> dict:
     return yaml.safe_load((PRETRAINED_DIR / name / "config.yaml").read_text())
+
+
+def _needs_extras(name: str) -> None:
+    """Skip when the shipped model ``name`` needs an optional package that is missing (a MAPPO
+    fleet: torchrl)."""
+    if ship_mod.is_mappo_config(_config(name)):
+        pytest.importorskip("torchrl")
+
+
+def _mappo_names() -> list[str]:
+    return [name for name in SHIPPED if ship_mod.is_mappo_config(_config(name))]
 
 
 def test_registry_lists_exactly_the_shipped_folders():
@@ -50,7 +66,7 @@ def test_a_withdrawn_model_names_its_replacement(name):
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_model_files(name):
     folder = PRETRAINED_DIR / name
-    assert (folder / "model.zip").stat().st_size <= ship_mod.MAX_MODEL_BYTES
+    assert shipped_model_file(folder).stat().st_size <= ship_mod.MAX_MODEL_BYTES
     cfg = _config(name)
     assert int((folder / "seed").read_text()) == cfg["seed"]
     ev = json.loads((folder / "evaluation.json").read_text())
@@ -60,8 +76,9 @@ def test_shipped_model_files(name):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_model_runs_one_deterministic_episode(name):
+    _needs_extras(name)
     cfg = _config(name)
-    kind = cfg["env"]["kind"]
+    kind = ship_mod.env_kind_of(cfg)
     opts = {**cfg["env"]["options"], "episode_length_s": 20.0}
     runs = []
     for _ in range(2):
@@ -75,6 +92,7 @@ def test_shipped_model_runs_one_deterministic_episode(name):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_model_reproduces_its_evaluation(name):
+    _needs_extras(name)
     saved = json.loads((PRETRAINED_DIR / name / "evaluation.json").read_text())
     again = ship_mod.evaluate_shipped(PRETRAINED_DIR / name)
     for key, value in saved["metrics"].items():
@@ -86,7 +104,33 @@ def test_shipped_model_reproduces_its_evaluation(name):
 def test_shipped_model_is_safe_on_its_validation_and_test_episodes(name):
     """What train.ship checks before it ships, held by every shipped model: no validation or
     test episode of its config collides, grounds or loses a vehicle."""
-    assert ship_mod.unsafe_episodes(PRETRAINED_DIR / name / "model.zip") == []
+    _needs_extras(name)
+    assert ship_mod.unsafe_episodes(shipped_model_file(PRETRAINED_DIR / name)) == []
+
+
+@pytest.mark.parametrize("name", _mappo_names())
+def test_a_shipped_mappo_fleet_loads_by_name_everywhere(name):
+    """A shipped MAPPO fleet (registry algo MAPPO) loads by name as MAPPOPolicy, through
+    TrainedPolicy.load and as the benchmark's --runs NAME, all acting alike."""
+    pytest.importorskip("torchrl")
+    from agents.mappo_policy import MAPPOPolicy
+    from baselines.benchmark import policy_specs
+
+    registry = yaml.safe_load((PRETRAINED_DIR / "registry.yaml").read_text())
+    assert registry[name]["algo"] == "MAPPO" and registry[name]["kind"] == "formation"
+    task = make_eval_task("formation", 2, {**_config(name)["env"]["options"],
+                                           "episode_length_s": 5.0})  # fmt: skip
+    obs, _ = task.reset(seeds=np.array([3, 4]))
+    (spec,) = policy_specs({"variants": [], "runs": [name], "baselines": False,
+                            "tuned": False, "device": "cpu"})  # fmt: skip
+    assert spec.name == name and spec.trained
+    acts = []
+    for policy in (MAPPOPolicy.load(name, task), TrainedPolicy.load(name, task), spec.make(task)):
+        assert isinstance(policy, MAPPOPolicy)
+        policy.reset(seed=3)
+        acts.append(policy.act(obs))
+    np.testing.assert_array_equal(acts[0], acts[1])
+    np.testing.assert_array_equal(acts[0], acts[2])
 
 
 def _benchmark(tmp_path: Path, position_noise_m: float) -> Path:

@@ -23,6 +23,13 @@ flies, each scenario's own episodes and seeds; ``--benchmark-episodes`` caps the
 scenario) with the same rule (:func:`unsafe_benchmark_episodes`): a model that collides, grounds
 or loses a vehicle on any benchmark episode does not ship either.
 
+A MAPPO run (``train.train_mappo``: ``trainer: mappo`` in its ``config.yaml``) ships the same
+way: its chosen actors (``best_policy.pt``, or ``policy.pt`` with ``--which last``) become
+``policy.pt`` of the shipped folder (no ``model.zip``), its registry entry says ``algo: MAPPO``
+and ``kind: formation`` (the whole fleet), and it is evaluated and checked on the formation
+episodes like any formation model. Its layout is fixed to its fleet size: a benchmark scenario
+whose fleet (or vehicle model) differs is not flown, and the command names each such scenario.
+
 It then adds ``NAME`` to ``agents/pretrained/registry.yaml`` with the description, the env kind,
 the algorithm, the seed, the step count and the evaluation figures. An existing ``NAME`` is
 replaced only with ``--overwrite``.
@@ -34,6 +41,7 @@ import argparse
 import json
 import shutil
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +54,9 @@ from train.config import EVAL_DEFAULTS, json_safe, package_versions
 __all__ = [
     "MAX_MODEL_BYTES",
     "UnsafeModelError",
+    "env_kind_of",
     "evaluate_shipped",
+    "is_mappo_config",
     "unsafe_benchmark_episodes",
     "unsafe_episodes",
     "main",
@@ -69,7 +79,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         description=__doc__.split("\n\n")[0],
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("--run", type=Path, required=True, help="training run folder (train_sb3 --out)")
+    p.add_argument("--run", type=Path, required=True,
+                   help="training run folder (train_sb3 or train_mappo --out)")  # fmt: skip
     p.add_argument("--name", required=True, help="shipped name (letters, digits, _ . -)")
     p.add_argument("--which", choices=("best", "last"), default="best",
                    help="the best model on the validation episodes, or the final one")  # fmt: skip
@@ -89,15 +100,44 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+def is_mappo_config(cfg: dict[str, Any]) -> bool:
+    """Whether a run's config is a ``train.train_mappo`` one (``trainer: mappo``)."""
+    return isinstance(cfg, dict) and cfg.get("trainer") == "mappo"
+
+
+def env_kind_of(cfg: dict[str, Any]) -> str:
+    """The env kind (``baselines.env_factory``) a run's model is evaluated on: its config's
+    ``env.kind``; ``formation`` (the whole fleet) for a MAPPO run."""
+    return "formation" if is_mappo_config(cfg) else cfg["env"]["kind"]
+
+
+def _versions(cfg: dict[str, Any]) -> dict[str, str]:
+    """The package versions an evaluation of the run's model depends on."""
+    if is_mappo_config(cfg):
+        return package_versions("torch", "torchrl", "tensordict")
+    return package_versions("stable_baselines3", "torch")
+
+
+def _metrics(cfg: dict[str, Any], task, policy, seeds) -> dict[str, Any]:
+    """The figures of merit of ``policy`` as its trainer computes them (the returns: the agents
+    it learns; a MAPPO fleet's: the followers', as in its ``eval.json``)."""
+    if is_mappo_config(cfg):
+        from train.train_mappo import _metrics as mappo_metrics
+
+        return mappo_metrics(task, policy, seeds)
+    from train.train_sb3 import policy_metrics
+
+    return policy_metrics(cfg, task, policy, seeds)
+
+
 def evaluate_shipped(folder: Path, episodes: int | None = None) -> dict[str, Any]:
     """Evaluate the model of ``folder`` (a shipped model or a run) on the test episodes of its
     config (``episodes`` of them from ``eval.test_seed``; default: as in its
     ``evaluation.json``); returns its metrics (``baselines.evaluation.episode_metrics``)."""
     import torch
 
-    from agents.trained import TrainedPolicy  # loads leader_gate models too
+    from agents.trained import TrainedPolicy  # loads leader_gate and MAPPO models too
     from baselines.env_factory import make_eval_task
-    from train.train_sb3 import policy_metrics
 
     folder = Path(folder)
     cfg = load_yaml(folder / "config.yaml")
@@ -105,9 +145,9 @@ def evaluate_shipped(folder: Path, episodes: int | None = None) -> dict[str, Any
         episodes = int(json.loads((folder / "evaluation.json").read_text())["episodes"])
     ev, env = cfg["eval"], cfg["env"]
     torch.set_num_threads(1)
-    task = make_eval_task(env["kind"], episodes, {**env["options"], **ev["options"]})
+    task = make_eval_task(env_kind_of(cfg), episodes, {**env["options"], **ev["options"]})
     policy = TrainedPolicy.load(folder, task)
-    return policy_metrics(cfg, task, policy, int(ev["test_seed"]) + np.arange(episodes))
+    return _metrics(cfg, task, policy, int(ev["test_seed"]) + np.arange(episodes))
 
 
 #: per-step failure flags of a rollout (baselines.evaluation.Rollout) and their names
@@ -149,8 +189,9 @@ def episode_failures(ro) -> list[list[str]]:
 
 
 def unsafe_episodes(model_path: Path) -> list[str]:
-    """Fly the model ``model_path`` (``model.zip`` / ``best_model.zip`` of a run, its
-    ``config.yaml`` beside it) on every validation and test episode of its config; one line
+    """Fly the model ``model_path`` (``model.zip`` / ``best_model.zip`` of a run, a MAPPO run's
+    ``policy.pt`` / ``best_policy.pt``; its ``config.yaml`` beside it) on every validation and
+    test episode of its config; one line
     per episode that collided, grounded or lost a vehicle (``"test episode seed 50003:
     collision"``), empty when all were safe."""
     import torch
@@ -168,7 +209,7 @@ def unsafe_episodes(model_path: Path) -> list[str]:
     for split, first, n in (("validation", ev["seed"], ev["episodes"]),
                             ("test", ev["test_seed"], n_test)):  # fmt: skip
         n = int(n)
-        task = make_eval_task(env["kind"], n, {**env["options"], **ev["options"]})
+        task = make_eval_task(env_kind_of(cfg), n, {**env["options"], **ev["options"]})
         seeds = int(first) + np.arange(n)
         ro = run_episodes(task, TrainedPolicy.load(model_path, task), seeds)
         for seed, what in zip(seeds, episode_failures(ro), strict=True):
@@ -192,7 +233,10 @@ def _check_benchmark_args(config: Path, max_episodes: int | None) -> None:
 
 
 def unsafe_benchmark_episodes(
-    model_path: Path, config: Path = BENCHMARK_CONFIG, max_episodes: int | None = None
+    model_path: Path,
+    config: Path = BENCHMARK_CONFIG,
+    max_episodes: int | None = None,
+    skipped: list[str] | None = None,
 ) -> list[str]:
     """Fly the model ``model_path`` (a run's ``model.zip`` / ``best_model.zip``, its
     ``config.yaml`` beside it) on every scenario of the benchmark ``config`` that its env kind
@@ -200,7 +244,10 @@ def unsafe_benchmark_episodes(
     ``max_episodes`` per scenario when given) with the options the benchmark gives it; one line
     per episode that collided, grounded or lost a vehicle (``"benchmark formation_micromodem
     (heldout) episode seed 20003: collision"``), empty when all were safe. A scenario whose
-    observation or action space the model does not fit is not flown (as in the benchmark)."""
+    observation or action space the model does not fit is not flown (as in the benchmark; a MAPPO
+    fleet's on a scenario of another fleet size): ``skipped``, when given, receives one line per
+    such scenario (``"formation_4_followers (heldout): observation/action space mismatch:
+    ..."``)."""
     import torch
 
     from baselines.benchmark import policy_specs, resolve_config
@@ -222,7 +269,9 @@ def unsafe_benchmark_episodes(
         task = make_task(sc["env"], n, {**sc["options"], **spec.options})
         try:
             policy = spec.make(task)
-        except ValueError:  # its spaces do not fit this scenario: the benchmark skips it too
+        except ValueError as e:  # its spaces do not fit this scenario: the benchmark skips it too
+            if skipped is not None:
+                skipped.append(f"{sc['name']} ({sc['split']}): {e}")
             continue
         seeds = cfg["seed"] + np.arange(n)
         for seed, what in zip(seeds, episode_failures(run_episodes(task, policy, seeds)),
@@ -252,11 +301,14 @@ def ship(run: Path, name: str, which: str = "best", description: str | None = No
          episodes: int = 4,
          overwrite: bool = False, dest: Path | None = None,
          benchmark: Path | None = BENCHMARK_CONFIG,
-         benchmark_episodes: int | None = None) -> Path:  # fmt: skip
+         benchmark_episodes: int | None = None,
+         log: Callable[[str], None] | None = None) -> Path:  # fmt: skip
     """Copy the run into ``dest/NAME`` and register it (module docstring); returns the folder.
     ``benchmark``: the benchmark config whose episodes the model must fly safely (None: only
-    the run's own validation and test episodes)."""
-    from agents.trained import _NAME, PRETRAINED_DIR, obs_stats_path
+    the run's own validation and test episodes). ``log``: receives one line per benchmark
+    scenario the model cannot fly (its spaces or fleet size differ)."""
+    from agents.mappo_policy import BEST_FILE, LAST_FILE
+    from agents.trained import _NAME, PRETRAINED_DIR, obs_stats_path, shipped_model_file
 
     run = Path(run)
     dest = Path(dest) if dest is not None else PRETRAINED_DIR
@@ -264,10 +316,17 @@ def ship(run: Path, name: str, which: str = "best", description: str | None = No
         raise ValueError(
             f"--name must be letters, digits, '_', '.', '-' and not start with '.', got {name!r}"
         )
-    src = run / ("best_model.zip" if which == "best" else "model.zip")
+    if which not in ("best", "last"):
+        raise ValueError(f"--which must be 'best' or 'last', got {which!r}")
+    mappo = (run / "config.yaml").is_file() and is_mappo_config(load_yaml(run / "config.yaml"))
+    if mappo:
+        src, shipped_as = run / (BEST_FILE if which == "best" else LAST_FILE), LAST_FILE
+    else:
+        src, shipped_as = run / ("best_model.zip" if which == "best" else "model.zip"), "model.zip"
+    trainer = "train_mappo" if mappo else "train_sb3"
     for need in (src, run / "config.yaml", run / "eval.json"):
         if not need.is_file():
-            raise FileNotFoundError(f"{need} is missing: is {run} a finished train_sb3 run?")
+            raise FileNotFoundError(f"{need} is missing: is {run} a finished {trainer} run?")
     if src.stat().st_size > MAX_MODEL_BYTES:
         raise ValueError(
             f"{src} is {src.stat().st_size / 2**20:.1f} MB; shipped models are <= 5 MB"
@@ -281,21 +340,24 @@ def ship(run: Path, name: str, which: str = "best", description: str | None = No
     registry = _read_registry(registry_path)  # before anything is written
     if benchmark is not None:
         _check_benchmark_args(Path(benchmark), benchmark_episodes)
+    if folder.exists() and shipped_model_file(folder) is None:
+        raise ValueError(
+            f"{folder} exists and is not a shipped model (no model.zip or policy.pt): not replaced"
+        )
     unsafe = unsafe_episodes(src)
     if not unsafe and benchmark is not None:
-        unsafe = unsafe_benchmark_episodes(src, benchmark, benchmark_episodes)
+        skipped: list[str] = []
+        unsafe = unsafe_benchmark_episodes(src, benchmark, benchmark_episodes, skipped)
+        for line in skipped if log is not None else ():
+            log(f"benchmark scenario not flown: {line}")
     if unsafe:
         raise UnsafeModelError(run, unsafe)
     if folder.exists():
-        if not (folder / "model.zip").is_file():
-            raise ValueError(
-                f"{folder} exists and is not a shipped model (no model.zip): not replaced"
-            )
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
-    shutil.copyfile(src, folder / "model.zip")
+    shutil.copyfile(src, folder / shipped_as)
     stats = obs_stats_path(src)
-    if stats.is_file():  # observation statistics of a normalize_observation run
+    if not mappo and stats.is_file():  # observation statistics of a normalize_observation run
         shutil.copyfile(stats, obs_stats_path(folder / "model.zip"))
     for f in ("config.yaml", "eval.json", "best.json"):
         if (run / f).is_file():
@@ -308,17 +370,22 @@ def ship(run: Path, name: str, which: str = "best", description: str | None = No
         "seeds": (int(cfg["eval"]["test_seed"]) + np.arange(episodes)).tolist(),
         "model": which,
         "metrics": metrics,
-        "versions": package_versions("stable_baselines3", "torch"),
+        "versions": _versions(cfg),
     }
     (folder / "evaluation.json").write_text(json.dumps(json_safe(evaluation), indent=2))
     best = json.loads((run / "best.json").read_text()) if (run / "best.json").is_file() else {}
-    steps = best.get("timesteps") if which == "best" else None
-    if steps is None:
-        steps = json.loads((run / "eval.json").read_text()).get("timesteps")
+    last = json.loads((run / "eval.json").read_text())
+    if mappo:  # env steps of the fleet (one per env and step)
+        steps = best.get("env_steps") if which == "best" else None
+        steps = (last.get("last") or {}).get("env_steps") if steps is None else steps
+    else:
+        steps = best.get("timesteps") if which == "best" else None
+        steps = last.get("timesteps") if steps is None else steps
+    kind = env_kind_of(cfg)
     registry[name] = json_safe(
         {
-            "description": description or f"{cfg['algo']['name']} on {cfg['env']['kind']}",
-            "kind": cfg["env"]["kind"],
+            "description": description or f"{cfg['algo']['name']} on {kind}",
+            "kind": kind,
             "algo": cfg["algo"]["name"],
             "seed": int(cfg["seed"]),
             "timesteps": steps,
@@ -358,7 +425,7 @@ def reevaluate(name: str, dest: Path | None = None) -> dict[str, tuple[Any, Any]
     new = json_safe(evaluate_shipped(folder, int(evaluation["episodes"])))
     changed = {k: (old.get(k), v) for k, v in new.items() if old.get(k) != v}
     evaluation["metrics"] = new
-    evaluation["versions"] = package_versions("stable_baselines3", "torch")
+    evaluation["versions"] = _versions(load_yaml(folder / "config.yaml"))
     path.write_text(json.dumps(json_safe(evaluation), indent=2))
     registry_path = dest / "registry.yaml"
     registry = _read_registry(registry_path)
@@ -374,9 +441,10 @@ def main(argv: list[str] | None = None) -> int:
         check_out_dir(args.dest, "--dest")
     folder = ship(args.run, args.name, args.which, args.description, args.episodes,
                   args.overwrite, args.dest, args.benchmark,
-                  args.benchmark_episodes)  # fmt: skip
+                  args.benchmark_episodes, log=print)  # fmt: skip
     how = args.name if args.dest is None else str(folder)
-    print(f"shipped {args.run} as {folder} (TrainedPolicy.load({how!r}, env))")
+    loader = "MAPPOPolicy" if (folder / "policy.pt").is_file() else "TrainedPolicy"
+    print(f"shipped {args.run} as {folder} ({loader}.load({how!r}, env))")
     return 0
 
 

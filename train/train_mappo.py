@@ -87,6 +87,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.mappo_policy import INSTALL
 from auv_envs.core.validation import check_range
 from baselines import config_files
 from baselines.cli import ArgumentParser, check_out_dir, run_main
@@ -95,7 +96,6 @@ from train.config import CONFIG_DIR, as_mapping, check_env_options, json_safe, p
 
 __all__ = ["apply_overrides", "load_config", "main", "parse_args", "resolve_config", "train"]
 
-INSTALL = 'pip install torch==2.13.0 && pip install -e ".[torchrl]"'
 TOP_KEYS = {"trainer", "env", "algo", "num_envs", "rollout_steps", "total_steps", "seed"}
 TOP_KEYS |= {"torch_threads", "eval", "layout", "max_wall_time_s"}
 ENV_KEYS = {"leader_variant", "leader_reward", "reward_scale", "options", "follower_mode"}
