@@ -44,6 +44,7 @@ import numpy as np
 import yaml
 
 from agents.learned_common import formation_env_mode
+from agents.shipped import resolve_name
 from auv_envs.yaml_io import safe_load
 
 __all__ = [
@@ -234,8 +235,6 @@ def resolve_mappo_run(path: str | Path, which: str = "best") -> tuple[Path, Path
     ``"best"`` or ``"last"``), of one of its ``.pt`` files or of a shipped MAPPO model's bare
     name (``agents/pretrained/NAME/``: its ``policy.pt`` holds the shipped actors, whichever
     ``which``); ``FileNotFoundError`` otherwise."""
-    from agents.trained import resolve_name
-
     if which not in ("best", "last"):
         raise ValueError(f"which must be 'best' or 'last', got {which!r}")
     p = resolve_name(path)

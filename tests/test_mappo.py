@@ -511,7 +511,7 @@ def _formation_benchmark(tmp_path, position_noise_m: float = 0.0):
 def test_a_mappo_run_ships_loads_by_name_and_reproduces_its_evaluation(
     residual_run, tmp_path, monkeypatch
 ):
-    import agents.trained as trained_mod
+    import agents.shipped as shipped_mod
     from agents import TrainedPolicy
     from agents.mappo_policy import MAPPOPolicy
     from baselines.benchmark import policy_specs
@@ -546,8 +546,8 @@ def test_a_mappo_run_ships_loads_by_name_and_reproduces_its_evaluation(
         if isinstance(value, float) and np.isfinite(value):
             assert again[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
     # by name: MAPPOPolicy, TrainedPolicy (dispatching) and the benchmark's --runs
-    monkeypatch.setattr(trained_mod, "PRETRAINED_DIR", dest)
-    assert trained_mod.pretrained_names() == ["tiny_mappo"]
+    monkeypatch.setattr(shipped_mod, "PRETRAINED_DIR", dest)
+    assert shipped_mod.pretrained_names() == ["tiny_mappo"]
     task = make_eval_task("formation", 2, cfg["env"]["options"])
     obs, _ = task.reset(seeds=np.array([7, 8]))
     ref = MAPPOPolicy.load(out, task)

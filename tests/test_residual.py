@@ -19,6 +19,7 @@ from auv_envs.core import state as st
 pytest.importorskip("stable_baselines3")
 
 from agents import AnalyticCore, AnalyticPolicy  # noqa: E402
+from agents import shipped as shipped_mod  # noqa: E402
 from agents import trained as trained_mod  # noqa: E402
 from agents.residual import ResidualSpec, compose  # noqa: E402
 from agents.trained import TrainedPolicy, observation_options_of, pretrained_names  # noqa: E402
@@ -246,7 +247,7 @@ def test_registry_entries_have_folders():
     assert set(registry) - set(trained_mod.withdrawn_models()) <= set(pretrained_names())
     for name in pretrained_names():
         folder = trained_mod.PRETRAINED_DIR / name
-        assert (folder / "model.zip").stat().st_size <= 5 * 2**20
+        assert trained_mod.shipped_model_file(folder).stat().st_size <= 5 * 2**20
         for f in ("config.yaml", "eval.json", "seed"):
             assert (folder / f).is_file(), f"{name}/{f}"
 
@@ -254,7 +255,7 @@ def test_registry_entries_have_folders():
 def test_load_by_name_and_by_path(runs, tmp_path, monkeypatch):
     shipped = tmp_path / "pretrained"
     shutil.copytree(runs["pipeline_residual"], shipped / "tiny_residual")
-    monkeypatch.setattr(trained_mod, "PRETRAINED_DIR", shipped)
+    monkeypatch.setattr(shipped_mod, "PRETRAINED_DIR", shipped)
     env = gym.make("auv_envs/PipelineFollowing-v0", episode_length_s=3.0,
                    **observation_options_of("tiny_residual"))  # fmt: skip
     by_name = TrainedPolicy.load("tiny_residual", env)

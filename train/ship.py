@@ -308,7 +308,8 @@ def ship(run: Path, name: str, which: str = "best", description: str | None = No
     the run's own validation and test episodes). ``log``: receives one line per benchmark
     scenario the model cannot fly (its spaces or fleet size differ)."""
     from agents.mappo_policy import BEST_FILE, LAST_FILE
-    from agents.trained import _NAME, PRETRAINED_DIR, obs_stats_path, shipped_model_file
+    from agents.shipped import _NAME, PRETRAINED_DIR, shipped_model_file
+    from agents.trained import obs_stats_path
 
     run = Path(run)
     dest = Path(dest) if dest is not None else PRETRAINED_DIR
