@@ -1,8 +1,28 @@
 # The shipped models of agents/pretrained/: NAME -> a one-line description (and, optionally,
 # the env kind and the benchmark scenarios it is meant for). The index TrainedPolicy.load(NAME)
-# uses is the folder agents/pretrained/NAME/ holding a model.zip (agents.trained.pretrained_names);
+# uses is the folder agents/pretrained/NAME/ holding a model.zip or, for a MAPPO fleet (algo: MAPPO),
+# a policy.pt (agents.shipped.pretrained_names);
 # every entry here has such a folder (tests/test_pretrained.py checks it). Written by
 # python -m train.ship (test: the shipped model re-evaluated on its first test episodes).
+mappo_formation_residual:
+  description: 'MAPPO fleet: the leader''s transmit gate and residual followers (shared,
+    on the tuned analytic law) trained jointly, the leader''s motion analytic (seed
+    0 of 3, best validation model)'
+  kind: formation
+  algo: MAPPO
+  seed: 0
+  timesteps: 122880
+  model: best
+  test_episodes: 4
+  test:
+    mean_abs_y_e_m: 0.2605794913955982
+    steady_abs_y_e_m: 0.0007083873219670911
+    mean_abs_delta_s_m: 1.2122016977286492
+    bits_per_s: 320.0
+    fleet_bits_per_s: 320.0
+    mean_return: -2195.4331320541387
+    lost_frac: 0.0
+    failed_frac: 0.0
 ppo_formation_residual:
   description: PPO residual for both followers (shared), the leader analytic (seed
     1)
