@@ -57,6 +57,7 @@ __all__ = [
     "zero_output_layer",
     "INSTALL",
     "is_mappo_run",
+    "portable_state",
     "require_torchrl",
     "resolve_mappo_run",
 ]
@@ -266,6 +267,24 @@ def is_mappo_run(path: str | Path) -> bool:
     return isinstance(data, dict) and data.get("trainer") == "mappo"
 
 
+#: the non-tensor entries of a tensordict parameter tree's state dict that some tensordict
+#: versions write (0.11) and others do not (0.15)
+_TREE_META = ("__batch_size", "__device")
+
+
+def portable_state(actor, saved: dict[str, Any]) -> dict[str, Any]:
+    """``saved`` (an actor's state dict, written by any tensordict version) as ``actor``'s
+    tensordict version loads it: the saved tensors, and the parameter trees' batch-size and
+    device entries (not weights) of ``actor`` itself, whether ``saved`` has them or not."""
+
+    def meta(key: str) -> bool:
+        return key.rsplit(".", 1)[-1] in _TREE_META
+
+    state = {k: v for k, v in saved.items() if not meta(k)}
+    state.update({k: v for k, v in actor.state_dict().items() if meta(k)})
+    return state
+
+
 #: how to install what a MAPPO model needs
 INSTALL = 'pip install torch==2.13.0 && pip install -e ".[torchrl]"'
 
@@ -341,7 +360,7 @@ class MAPPOPolicy:
                 model["activation"],
                 model.get("init_scale", 1.0),
             )
-            actor.load_state_dict(state[g])
+            actor.load_state_dict(portable_state(actor, state[g]))
             actor.eval()
             actors[g] = actor
         return cls(actors, env, config)

@@ -607,3 +607,27 @@ def test_a_mappo_model_without_torchrl_names_the_extra(tmp_path, monkeypatch):
     for load in (MAPPOPolicy.load, TrainedPolicy.load):
         with pytest.raises(ImportError, match=r"MAPPO model.*'torchrl'.*\.\[torchrl\]"):
             load(tmp_path, None)
+
+
+def test_actor_weights_load_across_tensordict_versions():
+    """tensordict 0.11 writes each parameter tree's batch size and device into an actor's state
+    dict, 0.15 does not: the loader takes either (a fleet shipped from one loads in the other)."""
+    pytest.importorskip("torchrl")
+    import torch
+
+    from agents.mappo_policy import FleetLayout, build_actor, portable_state
+
+    layout = FleetLayout(3, 34, 3, 2, 1, 2)
+    torch.manual_seed(0)
+    trained = build_actor("follower", layout, [8])
+    meta = ("__batch_size", "__device")
+    tensors = {k: v for k, v in trained.state_dict().items() if k.rsplit(".", 1)[-1] not in meta}
+    trees = {k.rsplit(".", 2)[0] for k in tensors}  # "module.0.module.0.params"
+    written_by_011 = {**tensors, **{f"{t}.__batch_size": torch.Size([]) for t in trees},
+                      **{f"{t}.__device": None for t in trees}}  # fmt: skip
+    for saved in (tensors, written_by_011):
+        fresh = build_actor("follower", layout, [8])
+        fresh.load_state_dict(portable_state(fresh, saved))
+        loaded = fresh.state_dict()
+        for k, a in tensors.items():
+            assert torch.equal(a, loaded[k]), k
