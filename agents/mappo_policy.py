@@ -44,6 +44,7 @@ import numpy as np
 import yaml
 
 from agents.learned_common import formation_env_mode
+from agents.shipped import resolve_name
 from auv_envs.yaml_io import safe_load
 
 __all__ = [
@@ -54,7 +55,10 @@ __all__ = [
     "compose_followers",
     "follower_residual",
     "zero_output_layer",
+    "INSTALL",
     "is_mappo_run",
+    "portable_state",
+    "require_torchrl",
     "resolve_mappo_run",
 ]
 
@@ -229,10 +233,12 @@ def build_actor(
 
 def resolve_mappo_run(path: str | Path, which: str = "best") -> tuple[Path, Path]:
     """``(weights file, config.yaml)`` of a ``train.train_mappo`` run folder (``which``:
-    ``"best"`` or ``"last"``) or of one of its ``.pt`` files; ``FileNotFoundError`` otherwise."""
+    ``"best"`` or ``"last"``), of one of its ``.pt`` files or of a shipped MAPPO model's bare
+    name (``agents/pretrained/NAME/``: its ``policy.pt`` holds the shipped actors, whichever
+    ``which``); ``FileNotFoundError`` otherwise."""
     if which not in ("best", "last"):
         raise ValueError(f"which must be 'best' or 'last', got {which!r}")
-    p = Path(path)
+    p = resolve_name(path)
     if p.is_file() and p.suffix == ".pt":
         weights = p
     else:
@@ -251,13 +257,50 @@ def resolve_mappo_run(path: str | Path, which: str = "best") -> tuple[Path, Path
 
 
 def is_mappo_run(path: str | Path) -> bool:
-    """Whether ``path`` is a ``train.train_mappo`` run folder or weights file."""
+    """Whether ``path`` is a ``train.train_mappo`` run folder or weights file, or a shipped
+    MAPPO model's name."""
     try:
         _, config = resolve_mappo_run(path)
         data = safe_load(config.read_text()) or {}
     except (FileNotFoundError, yaml.YAMLError):
         return False
     return isinstance(data, dict) and data.get("trainer") == "mappo"
+
+
+#: the non-tensor entries of a tensordict parameter tree's state dict that some tensordict
+#: versions write (0.11) and others do not (0.15)
+_TREE_META = ("__batch_size", "__device")
+
+
+def portable_state(actor, saved: dict[str, Any]) -> dict[str, Any]:
+    """``saved`` (an actor's state dict, written by any tensordict version) as ``actor``'s
+    tensordict version loads it: the saved tensors, and the parameter trees' batch-size and
+    device entries (not weights) of ``actor`` itself, whether ``saved`` has them or not."""
+
+    def meta(key: str) -> bool:
+        return key.rsplit(".", 1)[-1] in _TREE_META
+
+    state = {k: v for k, v in saved.items() if not meta(k)}
+    state.update({k: v for k, v in actor.state_dict().items() if meta(k)})
+    return state
+
+
+#: how to install what a MAPPO model needs
+INSTALL = 'pip install torch==2.13.0 && pip install -e ".[torchrl]"'
+
+
+def require_torchrl(what: str = "this") -> None:
+    """``ImportError`` naming the ``torchrl`` extra (``what``: the start of its message) when
+    torchrl or tensordict is not installed."""
+    import importlib.util
+
+    missing = [m for m in ("torchrl", "tensordict") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise ImportError(
+            f"{what}: it needs the optional dependency {missing[0]!r} (the torchrl extra): "
+            f"{INSTALL}",
+            name=missing[0],
+        )
 
 
 class MAPPOPolicy:
@@ -276,10 +319,13 @@ class MAPPOPolicy:
         layout = FleetLayout.of(task, bool(options.get("follower_transmit", False)))
         saved = config.get("layout")
         if saved is not None and asdict(layout) != dict(saved):
+            have = asdict(layout)
+            diff = [k for k in have if have[k] != dict(saved).get(k)]
             raise ValueError(
-                f"observation/action space mismatch: the run was trained on the layout {saved}, "
-                f"this env has {asdict(layout)} (fleet size, vehicle_model, message_mode or "
-                f"observation options differ)"
+                "observation/action space mismatch: the run was trained on the layout "
+                f"{', '.join(f'{k}={dict(saved).get(k)}' for k in diff)}, this env has "
+                f"{', '.join(f'{k}={have[k]}' for k in diff)} (fleet size, vehicle_model, "
+                "message_mode or observation options differ)"
             )
         self.layout = layout
         variant = (config.get("env") or {}).get("leader_variant", "paper")
@@ -292,10 +338,12 @@ class MAPPOPolicy:
     def load(
         cls, path: str | Path, env, config: dict[str, Any] | None = None, which: str = "best"
     ) -> MAPPOPolicy:
-        """Restore the actors of a run folder or weights file for ``env``."""
+        """Restore the actors of a run folder, weights file or shipped name for ``env``;
+        ``ImportError`` naming the ``torchrl`` extra when torchrl is not installed."""
+        weights, config_path = resolve_mappo_run(path, which)
+        require_torchrl(f"{path} is a MAPPO model")
         import torch
 
-        weights, config_path = resolve_mappo_run(path, which)
         if config is None:
             config = safe_load(config_path.read_text()) or {}
         if config.get("trainer") != "mappo":
@@ -312,7 +360,7 @@ class MAPPOPolicy:
                 model["activation"],
                 model.get("init_scale", 1.0),
             )
-            actor.load_state_dict(state[g])
+            actor.load_state_dict(portable_state(actor, state[g]))
             actor.eval()
             actors[g] = actor
         return cls(actors, env, config)

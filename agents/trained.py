@@ -40,7 +40,8 @@ A ``leader_gate`` model (:mod:`agents.learned_gate`) loads as a
 
 ``TrainedPolicy.load(NAME, env)`` with a bare name (letters, digits, ``_ . -``; not an existing
 path) loads the shipped model ``agents/pretrained/NAME/`` (:func:`pretrained_names` lists them;
-layout: ``agents/pretrained/README.md``).
+layout: ``agents/pretrained/README.md``); a shipped MAPPO fleet's name (registry ``algo: MAPPO``)
+loads as :class:`agents.mappo_policy.MAPPOPolicy`, as its run folder does.
 
 Importing this module imports neither torch nor stable_baselines3; :meth:`TrainedPolicy.load`
 does.
@@ -49,7 +50,6 @@ does.
 from __future__ import annotations
 
 import dataclasses
-import re
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -63,9 +63,18 @@ from agents.learned_common import (
     obs_normalizer_for,
     obs_stats_path,
 )
+from agents.shipped import (  # the shipped models' index (re-exported here)
+    MODEL_FILES,
+    PRETRAINED_DIR,
+    pretrained_names,
+    resolve_name,
+    shipped_model_file,
+    withdrawn_models,
+)
 from auv_envs.yaml_io import safe_load
 
 __all__ = [
+    "MODEL_FILES",
     "PRETRAINED_DIR",
     "TrainedPolicy",
     "deterministic_actions",
@@ -75,14 +84,13 @@ __all__ = [
     "observation_options_of",
     "policy_of",
     "pretrained_names",
+    "resolve_name",
     "resolve_run_paths",
+    "shipped_model_file",
     "withdrawn_models",
 ]
 
 _DEFAULT_REFERENCE = "feedforward"  # FormationFollowerOptions.reference_variant
-#: the shipped models, one folder each (package data)
-PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
-_NAME = re.compile(r"[A-Za-z0-9_.-]+")
 #: env kinds of a model and the kind whose agents it drives
 _KIND_BASE = {
     "pipeline": "pipeline",
@@ -91,66 +99,12 @@ _KIND_BASE = {
     "pipeline_residual": "pipeline",
     "formation_residual": "formation_shared",
 }
-_TRAIN_HINT = (
-    "train one with: python -m train.train_sb3 --config train/configs/ppo_pipeline.yaml "
-    "--out runs/NAME, then load it by path (TrainedPolicy.load('runs/NAME', env)) or ship it "
-    "as agents/pretrained/NAME/ (layout: agents/pretrained/README.md)"
-)
-
-
-def pretrained_names() -> list[str]:
-    """The names of the shipped models: the folders of ``agents/pretrained/`` holding a
-    ``model.zip``."""
-    if not PRETRAINED_DIR.is_dir():
-        return []
-    return sorted(p.name for p in PRETRAINED_DIR.iterdir() if (p / "model.zip").is_file())
-
-
-def withdrawn_models() -> dict[str, dict[str, str]]:
-    """The models that were shipped and are no longer: ``{name: {"reason": ..., "replaced_by":
-    ...}}`` from the ``withdrawn`` entries of ``agents/pretrained/registry.yaml`` (such an entry
-    has no folder)."""
-    path = PRETRAINED_DIR / "registry.yaml"
-    if not path.is_file():
-        return {}
-    registry = safe_load(path.read_text()) or {}
-    return {
-        name: dict(entry["withdrawn"])
-        for name, entry in registry.items()
-        if isinstance(entry, dict) and isinstance(entry.get("withdrawn"), dict)
-    }
-
-
-def _resolve_name(path: str | Path) -> Path:
-    """``path`` itself if it exists or is not a bare name; else the shipped model's folder.
-    A withdrawn model's name raises ``FileNotFoundError`` naming its reason and replacement."""
-    p = Path(path)
-    if p.exists() or not isinstance(path, str) or not _NAME.fullmatch(path):
-        return p
-    if path.endswith(".zip") or path in (".", ".."):
-        return p
-    folder = PRETRAINED_DIR / path
-    if (folder / "model.zip").is_file():
-        return folder
-    gone = withdrawn_models().get(path)
-    if gone is not None:
-        raise FileNotFoundError(
-            f"the shipped model {path!r} was withdrawn: {gone.get('reason', 'no reason given')}; "
-            f"use {gone.get('replaced_by')!r} instead (TrainedPolicy.load("
-            f"{gone.get('replaced_by')!r}, env)), or retrain it from its config"
-        )
-    names = pretrained_names()
-    shipped = f"shipped models: {', '.join(names)}" if names else "no model is shipped yet"
-    raise FileNotFoundError(
-        f"no trained model named {path!r}: not a path here and not in {PRETRAINED_DIR} "
-        f"({shipped}); {_TRAIN_HINT}"
-    )
 
 
 def resolve_run_paths(path: str | Path) -> tuple[Path, Path]:
     """``(model.zip, config.yaml)`` of a run folder, of a model file (config next to it) or of
     a shipped model's bare name (``agents/pretrained/NAME/``)."""
-    p = _resolve_name(path)
+    p = resolve_name(path)
     model = p / "model.zip" if p.is_dir() else p
     if not model.is_file() and model.suffix != ".zip":
         model = model.with_suffix(".zip")
@@ -340,7 +294,13 @@ class TrainedPolicy:
     # ------------------------------------------------------------------ construction
     @classmethod
     def load(cls, path: str | Path, env, device: str = "cpu") -> TrainedPolicy:
-        """Load ``model.zip`` and ``config.yaml`` of a run folder (or a model file) for ``env``."""
+        """Load ``model.zip`` and ``config.yaml`` of a run folder (or a model file) for ``env``;
+        a MAPPO fleet (a ``train.train_mappo`` run or shipped name) loads as
+        :meth:`agents.mappo_policy.MAPPOPolicy.load` (its best actors; ``device`` unused)."""
+        from agents.mappo_policy import MAPPOPolicy, is_mappo_run
+
+        if is_mappo_run(resolved := resolve_name(path)):
+            return MAPPOPolicy.load(resolved, env)
         model_path, config_path = resolve_run_paths(path)
         config = safe_load(config_path.read_text()) or {}
         name = str((config.get("algo") or {}).get("name", "")).upper()
