@@ -18,6 +18,7 @@ import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -27,8 +28,26 @@ from auv_envs.optional import EXTRAS
 INSTALL_HINTS = EXTRAS
 
 
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """argparse's defaults formatter without its ``(default: None)``, and without a second
+    default where the help text already names one (``"... (default: ...)"``)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if action.default is None or "default" in text:
+            return action.help
+        return super()._get_help_string(action)
+
+
 class ArgumentParser(argparse.ArgumentParser):
-    """``argparse.ArgumentParser`` whose usage errors are one line ``error: ...`` (exit 2)."""
+    """``argparse.ArgumentParser`` whose usage errors are one line ``error: ...`` (exit 2); its
+    ``--help`` shows each option's default once (:class:`HelpFormatter`, also for a parser
+    given argparse's ``ArgumentDefaultsHelpFormatter``)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        if kwargs.get("formatter_class") in (None, argparse.ArgumentDefaultsHelpFormatter):
+            kwargs["formatter_class"] = HelpFormatter
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):
         self.exit(2, f"error: {message} (see {self.prog} --help)\n")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import importlib.util
 import subprocess
@@ -354,7 +355,7 @@ def test_reproduce_paper_unknown_gain_lists_the_accepted(tmp_path, capsys):
          ["--policies", "'bogus'", "'current_aware'", "python -m baselines.controllability dt"]),
         (["dt", "--dt", "0.7", "--vehicle-model", "dynamic", "--seeds", "0"],
          ["--dt", "(0, 0.6] s", "--vehicle-model dynamic", "--beyond-bound"]),
-        (["dt", "--dt", "0.5", "--seeds", "-1"], ["--seeds", "[0, inf]"]),
+        (["dt", "--dt", "0.5", "--seeds", "-1"], ["--seeds", "an integer >= 0"]),
         (["dt", "--dt", "0.5", "--beyond-bound"], ["--beyond-bound", "--vehicle-model dynamic"]),
         (["current", "--speeds", "0.2", "--starts", "bogus"], ["--starts", "'bogus'", "'far'"]),
         (["current", "--dt", "0"], ["--dt", "(0.0, 2.0] s"]),
@@ -415,3 +416,23 @@ def test_benchmark_refuses_more_workers_than_cpus_and_quick_false_scenarios(tmp_
     argv = ["--quick", "--runs", "--scenarios", "formation_bits_stops_nanomodem", "--out", out]
     assert run_main(benchmark.main, argv) == 2
     one_error_line(capsys, "marked quick: false")
+
+
+def test_help_shows_each_default_once_and_no_none(capsys):
+    """``--help`` through :class:`baselines.cli.ArgumentParser`: argparse's defaults formatter
+    without ``(default: None)`` and without a second default after one the text names."""
+    from baselines.cli import ArgumentParser
+
+    p = ArgumentParser(prog="x", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--a", default=None, help="an optional path")
+    p.add_argument("--b", default=None, help="a count (default: each scenario's own)")
+    p.add_argument("--c", type=int, default=4, help="episodes")
+    text = p.format_help()
+    assert "(default: None)" not in text
+    assert text.count("default:") == 2 and "(default: 4)" in text
+    from train import ship
+
+    with pytest.raises(SystemExit):
+        ship.main(["--help"])
+    out = capsys.readouterr().out
+    assert "(default: None)" not in out and "kind) (default" not in out.replace("\n", " ")

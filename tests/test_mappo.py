@@ -375,6 +375,8 @@ def test_max_wall_time_stops_after_the_iteration(tmp_path):
                                                               "progress.csv").open())]  # fmt: skip
     assert len(walls) == result["iterations"]
     assert walls[-1] >= 1.0 and all(w < 1.0 for w in walls[:-1])  # the first past 1 s is last
+    assert result["training"]["stopped_by_wall_time"] is True
+    assert "stopped by max_wall_time_s after" in tm.summary(result)
 
 
 @pytest.fixture(scope="module")

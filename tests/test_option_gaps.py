@@ -85,15 +85,15 @@ BAD_NUM_ENVS = [1.5, "4", 0, -2, True, None, 2.0]
 @pytest.mark.parametrize("n", BAD_NUM_ENVS)
 @pytest.mark.parametrize("env_id", [SINGLE, FOLLOWER])
 def test_make_vec_num_envs_must_be_an_integer(env_id, n) -> None:
-    with pytest.raises(ValueError, match="num_envs must be an integer in \\[1, inf\\]"):
+    with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
         gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
 
 
 @pytest.mark.parametrize("n", BAD_NUM_ENVS)
 def test_every_vector_env_checks_num_envs_the_same_way(n) -> None:
-    with pytest.raises(ValueError, match="num_envs must be an integer in \\[1, inf\\]"):
+    with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
         FormationVectorEnv(n)
-    with pytest.raises(ValueError, match="num_envs must be an integer in \\[1, inf\\]"):
+    with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
         make_sb3_vec_env(n)
 
 
@@ -272,3 +272,8 @@ def test_a_string_option_given_none_lists_its_choices(kw, valid) -> None:
 def test_the_reference_variant_given_none_lists_its_choices() -> None:
     with pytest.raises(TypeError, match=r"reference_variant must be one of \('paper', 'feed"):
         gym.make(FOLLOWER, reference_variant=None)
+
+
+def test_an_integer_bounded_on_one_side_names_that_bound_alone() -> None:
+    with pytest.raises(ValueError, match=r"n_followers must be an integer >= 1, got 0$"):
+        formation_v0.parallel_env(n_followers=0)

@@ -611,6 +611,7 @@ def train(cfg: dict[str, Any], out: Path, log=print, progress_bar: bool = False)
             "steps_per_s": steps / wall,
             "env_steps_per_s": steps / max(collector.env_time_s, 1e-9),
             "env_time_s": collector.env_time_s,
+            "stopped_by_wall_time": bool(len(rows) < iterations),
             "versions": package_versions("torch", "torchrl", "tensordict"),
             "command": " ".join(["python -m train.train_mappo", *sys.argv[1:]]),
         },
@@ -651,9 +652,15 @@ def _line(row: dict[str, Any]) -> str:
 
 def summary(result: dict[str, Any]) -> str:
     tr = result["training"]
+    stopped = (
+        f" (stopped by max_wall_time_s after {result['iterations']} of "
+        f"{result['planned_iterations']} planned iterations)"
+        if tr.get("stopped_by_wall_time")
+        else ""
+    )
     lines = [
         f"trained {result['iterations']} iterations ({tr['env_steps']} scenario steps) in "
-        f"{tr['wall_time_s']:.1f} s ({tr['steps_per_s']:.0f} steps/s)"
+        f"{tr['wall_time_s']:.1f} s ({tr['steps_per_s']:.0f} steps/s){stopped}"
     ]
     for name, m in (result.get("policies") or {}).items():
         lines.append(

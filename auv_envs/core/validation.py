@@ -94,9 +94,12 @@ def check_int(name: str, value: Any, low: int | None = None, high: int | None = 
         value = value[()]
     if low is None and high is None:
         accepted = "an integer"
+    elif high is None:
+        accepted = f"an integer >= {low}"
+    elif low is None:
+        accepted = f"an integer <= {high}"
     else:
-        accepted = f"an integer in [{low if low is not None else '-inf'}, "
-        accepted += f"{high if high is not None else 'inf'}]"
+        accepted = f"an integer in [{low}, {high}]"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
         raise OptionTypeError(f"{name} must be {accepted}, got {value!r} ({_type_name(value)})")
     v = int(value)
