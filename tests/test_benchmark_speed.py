@@ -130,17 +130,25 @@ def test_psi_at_equals_lookup_psi():
 
 
 def test_deterministic_actions_equal_sb3_predict():
-    """Every shipped model: the fast path gives SB3's ``predict`` numbers exactly, also after
-    the model was put back in training mode."""
+    """Every shipped SB3 model: the fast path gives SB3's ``predict`` numbers exactly, also
+    after the model was put back in training mode (a MAPPO fleet, ``policy.pt``, has no SB3
+    model)."""
     pytest.importorskip("stable_baselines3")
     import stable_baselines3 as sb3
 
-    from agents.trained import deterministic_actions, pretrained_names, resolve_run_paths
+    from agents.trained import (
+        PRETRAINED_DIR,
+        deterministic_actions,
+        pretrained_names,
+        resolve_run_paths,
+    )
 
     rng = np.random.default_rng(1)
-    for name in pretrained_names():
+    sb3_models = [n for n in pretrained_names() if (PRETRAINED_DIR / n / "model.zip").is_file()]
+    assert sb3_models
+    for name in sb3_models:
         path, _ = resolve_run_paths(name)
-        algo = sb3.PPO  # every shipped model is a PPO model
+        algo = sb3.PPO  # every shipped SB3 model is a PPO model
         model = algo.load(str(path), device="cpu")
         model.policy.set_training_mode(True)
         for n in (1, 5):
