@@ -423,7 +423,7 @@ class TrainedPolicy:
         from auv_envs.tasks.options import OBSERVATION_OPTIONS
 
         env_opts = getattr(self._task, "options", None)
-        if env_opts is None:
+        if env_opts is None or not dataclasses.is_dataclass(env_opts):
             return
         fields = {f.name: f for f in dataclasses.fields(env_opts)}
         trained = observation_options_of(self.config)
