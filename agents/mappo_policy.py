@@ -45,6 +45,8 @@ import yaml
 
 from agents.learned_common import formation_env_mode
 from agents.shipped import resolve_name
+from auv_envs.core.validation import check_choice
+from auv_envs.optional import EXTRAS, require
 from auv_envs.yaml_io import safe_load
 
 __all__ = [
@@ -135,8 +137,7 @@ def follower_residual(env, config: dict[str, Any]):
     spec ``env.residual`` when ``env.follower_mode`` is ``residual``; None for ``direct``."""
     env_cfg = config.get("env") or {}
     mode = env_cfg.get("follower_mode", "direct")
-    if mode not in FOLLOWER_MODES:
-        raise ValueError(f"env.follower_mode must be one of {list(FOLLOWER_MODES)}, got {mode!r}")
+    check_choice("env.follower_mode", mode, FOLLOWER_MODES)
     if mode == "direct":
         return None
     from agents.residual import ResidualAnalytic, ResidualSpec, _inner_task
@@ -185,8 +186,7 @@ def zero_output_layer(actor, action: np.ndarray | None = None) -> None:
 def _activation(name: str):
     import torch.nn as nn
 
-    if name not in ACTIVATIONS:
-        raise ValueError(f"algo.model.activation must be one of {list(ACTIVATIONS)}, got {name!r}")
+    check_choice("algo.model.activation", name, tuple(ACTIVATIONS))
     return getattr(nn, ACTIVATIONS[name])
 
 
@@ -286,21 +286,16 @@ def portable_state(actor, saved: dict[str, Any]) -> dict[str, Any]:
 
 
 #: how to install what a MAPPO model needs
-INSTALL = 'pip install torch==2.13.0 && pip install -e ".[torchrl]"'
+#: the install line of the ``torchrl`` extra (:data:`auv_envs.optional.EXTRAS`)
+INSTALL = EXTRAS["torchrl"]
 
 
 def require_torchrl(what: str = "this") -> None:
-    """``ImportError`` naming the ``torchrl`` extra (``what``: the start of its message) when
-    torchrl or tensordict is not installed."""
-    import importlib.util
-
-    missing = [m for m in ("torchrl", "tensordict") if importlib.util.find_spec(m) is None]
-    if missing:
-        raise ImportError(
-            f"{what}: it needs the optional dependency {missing[0]!r} (the torchrl extra): "
-            f"{INSTALL}",
-            name=missing[0],
-        )
+    """Import tensordict and torchrl (:func:`auv_envs.optional.require`): a missing one (or the
+    torch they need) is a ``ModuleNotFoundError`` saying that ``what`` needs it and naming its
+    extra, which the command lines turn into one ``error:`` line."""
+    require("tensordict", what)
+    require("torchrl", what)
 
 
 class MAPPOPolicy:
@@ -339,9 +334,9 @@ class MAPPOPolicy:
         cls, path: str | Path, env, config: dict[str, Any] | None = None, which: str = "best"
     ) -> MAPPOPolicy:
         """Restore the actors of a run folder, weights file or shipped name for ``env``;
-        ``ImportError`` naming the ``torchrl`` extra when torchrl is not installed."""
+        ``ModuleNotFoundError`` naming the ``torchrl`` extra when torchrl is not installed."""
         weights, config_path = resolve_mappo_run(path, which)
-        require_torchrl(f"{path} is a MAPPO model")
+        require_torchrl(f"the MAPPO model {path}")
         import torch
 
         if config is None:

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from agents.mappo_policy import GROUPS, FleetLayout, compose_followers
+from auv_envs.core.validation import check_choice
 
 __all__ = ["FleetCollector", "LEADER_REWARDS"]
 
@@ -59,10 +60,7 @@ class FleetCollector:
     ):
         from agents.analytic_policy import AnalyticPolicy
 
-        if leader_reward not in LEADER_REWARDS:
-            raise ValueError(
-                f"leader_reward must be one of {list(LEADER_REWARDS)}, got {leader_reward!r}"
-            )
+        check_choice("leader_reward", leader_reward, LEADER_REWARDS)
         self.venv, self.actors, self.layout = venv, actors, layout
         self.reward_scale = float(reward_scale)
         self.leader_reward = leader_reward

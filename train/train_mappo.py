@@ -87,8 +87,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.mappo_policy import INSTALL
-from auv_envs.core.validation import check_range
+from agents.mappo_policy import require_torchrl
+from auv_envs.core.validation import check_choice, check_range
 from baselines import config_files
 from baselines.cli import ArgumentParser, check_out_dir, run_main
 from baselines.config_files import check_keys, check_min_int, load_yaml, save_yaml
@@ -213,10 +213,7 @@ def _check_model(raw: Any) -> dict[str, Any]:
         model["leader_gate_init"] = gate
     from agents.mappo_policy import ACTIVATIONS
 
-    if model["activation"] not in ACTIVATIONS:
-        raise ValueError(
-            f"algo.model.activation must be one of {list(ACTIVATIONS)}, got {model['activation']!r}"
-        )
+    check_choice("algo.model.activation", model["activation"], tuple(ACTIVATIONS))
     return model
 
 
@@ -225,14 +222,8 @@ def _check_env(raw: Any) -> dict[str, Any]:
 
     env = {**ENV_DEFAULTS, **as_mapping("env", raw)}
     check_keys("env", env, ENV_KEYS)
-    if env["leader_variant"] not in VARIANTS:
-        raise ValueError(
-            f"env.leader_variant must be one of {list(VARIANTS)}, got {env['leader_variant']!r}"
-        )
-    if env["leader_reward"] not in LEADER_REWARDS:
-        raise ValueError(
-            f"env.leader_reward must be one of {list(LEADER_REWARDS)}, got {env['leader_reward']!r}"
-        )
+    check_choice("env.leader_variant", env["leader_variant"], VARIANTS)
+    check_choice("env.leader_reward", env["leader_reward"], LEADER_REWARDS)
     scale = _number("env.reward_scale", env["reward_scale"])
     if scale <= 0:
         raise ValueError(f"env.reward_scale must be a finite number > 0, got {scale!r}")
@@ -261,8 +252,7 @@ def _check_follower_mode(env: dict[str, Any]) -> None:
     from agents.residual import ResidualSpec
 
     mode = env["follower_mode"]
-    if mode not in FOLLOWER_MODES:
-        raise ValueError(f"env.follower_mode must be one of {list(FOLLOWER_MODES)}, got {mode!r}")
+    check_choice("env.follower_mode", mode, FOLLOWER_MODES)
     if mode == "direct":
         if "residual" in env:
             raise ValueError(
@@ -693,18 +683,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def require_torchrl() -> None:
-    """Import torchrl, or raise ``ValueError`` with the install command (one line, exit 2)."""
-    try:
-        import tensordict  # noqa: F401
-        import torchrl  # noqa: F401
-    except ModuleNotFoundError as e:
-        root = (e.name or "").split(".")[0]
-        if root not in ("torchrl", "tensordict", "torch"):
-            raise
-        raise ValueError(f"this needs the optional dependency {root!r}: {INSTALL}") from None
-
-
 def _main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     out = check_out_dir(args.out)
@@ -714,7 +692,7 @@ def _main(argv: list[str] | None = None) -> int:
             f"{str(out)!r} holds a run already (config.yaml); choose another --out or pass "
             "--overwrite to replace it"
         )
-    require_torchrl()
+    require_torchrl("python -m train.train_mappo")
     if args.overwrite:
         for name in ("best_policy.pt", "best.json", "policy.pt", "eval.json"):
             (out / name).unlink(missing_ok=True)
