@@ -10,14 +10,12 @@ episodes: 8
 variant: feedforward
 scenarios:
   - name: bits_schedule_paper
-    options: {speed_schedule: {segment_s: [20, 60], speed_mps: [0.2, 1.4]},
-              episode_length_s: 400.0}
+    options: &schedule {speed_schedule: {segment_s: [20, 60], speed_mps: [0.2, 1.4]},
+                        episode_length_s: 400.0}
   - name: bits_schedule_nanomodem
-    options: {speed_schedule: {segment_s: [20, 60], speed_mps: [0.2, 1.4]},
-              episode_length_s: 400.0, channel: nanomodem}
+    options: {<<: *schedule, channel: nanomodem}
   - name: bits_schedule_micromodem
-    options: {speed_schedule: {segment_s: [20, 60], speed_mps: [0.2, 1.4]},
-              episode_length_s: 400.0, channel: micromodem}
+    options: {<<: *schedule, channel: micromodem}
 periodic:                   # the Micro-Modem's airtime is 3.5 s: no shorter period
   periods_s: [5.0, 10.0, 30.0]
 event:
