@@ -427,9 +427,11 @@ def test_help_shows_each_default_once_and_no_none(capsys):
     p.add_argument("--a", default=None, help="an optional path")
     p.add_argument("--b", default=None, help="a count (default: each scenario's own)")
     p.add_argument("--c", type=int, default=4, help="episodes")
+    p.add_argument("--d", default="feedforward", help="speed law of the default policy")
     text = p.format_help()
     assert "(default: None)" not in text
-    assert text.count("default:") == 2 and "(default: 4)" in text
+    assert text.count("default:") == 3 and "(default: 4)" in text
+    assert "(default: feedforward)" in text  # the word alone does not hide the default
     from train import ship
 
     with pytest.raises(SystemExit):
